@@ -1,0 +1,1 @@
+"""One module per ``cbm`` subcommand (see ``host.cli``)."""

@@ -1,0 +1,33 @@
+"""Grow one random module on the emulator and print its statistics."""
+
+import numpy as np
+
+from emulator import MachineConfig, random_chromosomes, grow, SignalState
+from emulator.presets import preset_names
+
+
+def configure(p):
+    p.add_argument("--preset", default="cho-song", choices=preset_names())
+    p.add_argument("--size", default="8x8x8", help="box size XxYxZ (default 8x8x8)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--steps", type=int, default=32, help="signaling steps to run")
+
+
+def main(args):
+    cfg = MachineConfig(args.size, args.preset, input_cells=[(0, 0, 0)], channels=[[(0, 0, 0)]])
+    X, Y, Z = cfg.size
+    cells = [(x, y, z) for z in range(Z) for y in range(Y) for x in range(X)]
+    cfg = cfg.replace(input_cells=cells, channels=[cells])
+    segs = random_chromosomes(cfg, 1, np.random.default_rng(args.seed))
+    res = grow(cfg, segs)
+    counts = {k: int(v[0]) for k, v in res.phenotype.counts().items()}
+    print(f"preset {cfg.preset.name}, box {X}x{Y}x{Z} ({cfg.n_cells} cells), seed {args.seed}")
+    print(f"growth: {int(res.ticks[0])} ticks, {'stable' if res.stable[0] else 'stopped at the tick limit'}")
+    print(f"cells: {counts['neurons']} neurons, {counts['axons']} axons, "
+          f"{counts['dendrites']} dendrites, {counts['blank']} blank")
+    st = SignalState(cfg, res.phenotype, segs)
+    activity = st.burst(np.ones((1, cfg.n_inputs), np.int64), args.steps)
+    fired = int((st.phenotype().type == 1).sum())
+    print(f"signaling: {args.steps} steps with every neuron driven by 1: total activity "
+          f"{int(activity[0, 0])} over {fired} neurons")
+    return 0
