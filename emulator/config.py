@@ -117,6 +117,9 @@ class MachineConfig:
         unknown = set(changes) - set(d)
         if unknown:
             raise ConfigError(f"unknown configuration parameter {sorted(unknown)[0]!r}")
+        if "channels" in changes and "channel_names" not in changes \
+                and len(tuple(changes["channels"])) != len(self._channels):
+            d["channel_names"] = None
         d.update(changes)
         return MachineConfig(**d)
 
