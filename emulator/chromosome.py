@@ -7,6 +7,7 @@ last, so ``(N,)`` is one chromosome and ``(B, N)`` a population.
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -169,7 +170,7 @@ class Chromosome:
                 with np.load(path, allow_pickle=False) as z:
                     meta = json.loads(str(z["meta"][()]))
                     segments = np.array(z["segments"])
-            except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
+            except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as e:
                 raise FileFormatError(f"{path} is not a chromosome .npz file ({e})") from None
         else:
             try:

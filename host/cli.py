@@ -57,14 +57,10 @@ def main(argv=None):
     except CbmError as e:
         print(f"cbm {args.command}: error: {e}", file=sys.stderr)
         return 2
-    except FileNotFoundError as e:
-        print(f"cbm {args.command}: error: {e.filename or e}: no such file or directory", file=sys.stderr)
-        return 2
-    except PermissionError as e:
-        print(f"cbm {args.command}: error: {e.filename or e}: permission denied", file=sys.stderr)
-        return 2
-    except IsADirectoryError as e:
-        print(f"cbm {args.command}: error: {e.filename or e}: is a directory", file=sys.stderr)
+    except OSError as e:
+        where = e.filename or ""
+        what = e.strerror or str(e)
+        print(f"cbm {args.command}: error: {where + ': ' if where else ''}{what}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"cbm {args.command}: interrupted", file=sys.stderr)

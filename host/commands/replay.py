@@ -1,0 +1,91 @@
+"""Run one robot with a chromosome on the emulator and plot its run.
+
+Writes ``trajectory.png`` (the world, the path, the start and a crash or lap mark, like the
+paper's Fig. 14), ``activations.png`` (the input activations and the wheel speeds over time,
+like Figs. 11 and 13) and ``trace.json`` (every sample's pose, sensor values, scaled inputs,
+channel sums, motor commands and fitness) into ``--out``.
+"""
+
+import dataclasses
+import json
+import os
+
+from emulator import Chromosome
+from emulator.errors import CbmError, ConfigError, FileFormatError
+from host.brain_interface import BrainInterface
+from host.episode import EpisodeParams, evaluate
+from host.plots import plot_activations, plot_trajectory
+from host.world import DEFAULT_WORLD, load_world
+
+TRACE_FORMAT = "cbm-replay-trace"
+TRACE_VERSION = 1
+
+
+def configure(p):
+    p.add_argument("chromosome", help="chromosome file (.json or .npz)")
+    p.add_argument("--world", default=DEFAULT_WORLD,
+                   help=f"packaged world name or world .json file (default {DEFAULT_WORLD})")
+    p.add_argument("--seed", type=int, default=0, help="the robot's noise seed (default 0)")
+    p.add_argument("--samples", type=int, default=None,
+                   help="maximum number of sensor samples (default: the parameters' max_samples)")
+    p.add_argument("--out", default="replay", help="output folder (default ./replay)")
+    p.add_argument("--no-noise", action="store_true", help="switch sensor and motor noise off")
+    p.add_argument("--params", default=None,
+                   help="episode parameters JSON (interface, robot, max_samples), e.g. from an "
+                        "evolution run; default: the documented defaults")
+
+
+def _load_params(path):
+    if path is None:
+        return EpisodeParams()
+    if not os.path.exists(path):
+        raise FileFormatError(f"parameters file {path} does not exist")
+    try:
+        with open(path) as f:
+            d = json.load(f)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise FileFormatError(f"{path}: not a JSON parameters file ({e})") from None
+    try:
+        return EpisodeParams.from_dict(d)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
+
+
+def main(args):
+    params = _load_params(args.params)
+    if args.samples is not None:
+        params = dataclasses.replace(params, max_samples=args.samples)
+    if args.no_noise:
+        params = dataclasses.replace(
+            params, robot=dataclasses.replace(params.robot, sensor_noise=False, motor_noise=False))
+    world = load_world(args.world)
+    chrom = Chromosome.load(args.chromosome)
+    segments = chrom.check_config(BrainInterface(params.interface).config)
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise CbmError(f"--out {args.out} exists and is not a folder")
+    os.makedirs(args.out, exist_ok=True)
+
+    res = evaluate(segments[None], world, [args.seed], params, trace_robot=0)
+    tr = res.trace
+    fit, lap, crashed, n = float(res.fitness[0]), bool(res.lap[0]), bool(res.crashed[0]), int(res.samples[0])
+    plot_trajectory(world, tr, os.path.join(args.out, "trajectory.png"), lap, crashed, fit)
+    plot_activations(tr, os.path.join(args.out, "activations.png"))
+    doc = {"format": TRACE_FORMAT, "version": TRACE_VERSION,
+           "chromosome": os.path.abspath(args.chromosome), "world": world.to_dict(),
+           "seed": args.seed, "params": params.to_dict(),
+           "result": {"fitness": fit, "lap": lap, "crashed": crashed, "samples": n,
+                      "growth_ticks": int(res.growth_ticks[0]),
+                      "growth_stable": bool(res.growth_stable[0])},
+           "trace": tr.to_dict()}
+    tmp = os.path.join(args.out, "trace.json.tmp")
+    with open(tmp, "w") as f:
+        json.dump(doc, f, separators=(",", ":"))
+        f.write("\n")
+    os.replace(tmp, os.path.join(args.out, "trace.json"))
+    end = "lap completed" if lap else "crashed" if crashed else "sample limit reached"
+    print(f"world {world.name}, seed {args.seed}{', no noise' if args.no_noise else ''}: "
+          f"fitness {fit:.4f}, {end} after {n} samples "
+          f"(growth {int(res.growth_ticks[0])} ticks)")
+    print(f"wrote {os.path.join(args.out, 'trajectory.png')}, "
+          f"{os.path.join(args.out, 'activations.png')}, {os.path.join(args.out, 'trace.json')}")
+    return 0

@@ -1,0 +1,89 @@
+"""Replay figures: the trajectory in its world (like the paper's Fig. 14) and the input
+activations with the wheel speeds over time (like Figs. 11 and 13).  Matplotlib, Agg backend.
+"""
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt                     # noqa: E402
+from matplotlib.patches import Circle, Polygon      # noqa: E402
+
+from .world import ROBOT_RADIUS_MM                  # noqa: E402
+
+__all__ = ["plot_trajectory", "plot_activations"]
+
+
+def _draw_world(ax, world):
+    bx = [p[0] for p in world.boundary] + [world.boundary[0][0]]
+    by = [p[1] for p in world.boundary] + [world.boundary[0][1]]
+    ax.plot(bx, by, color="black", lw=2)
+    for kind, pts in world.obstacles:
+        if kind == "polygon":
+            ax.add_patch(Polygon(pts, closed=True, facecolor="0.6", edgecolor="black", lw=1))
+        else:
+            (x1, y1), (x2, y2) = pts
+            ax.plot([x1, x2], [y1, y2], color="black", lw=3)
+    ax.plot(*world.centre, marker="+", color="black", ms=10)
+    ax.annotate("O", world.centre, textcoords="offset points", xytext=(5, 5))
+
+
+def plot_trajectory(world, trace, path, lap=False, crashed=False, fitness=None):
+    """Write the world, the robot's path, its start, and a crash or lap mark to ``path``."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    _draw_world(ax, world)
+    xs, ys = trace.poses[:, 0], trace.poses[:, 1]
+    ax.plot(xs, ys, color="tab:blue", lw=1.2, label="path")
+    sx, sy, sh = trace.poses[0]
+    ax.add_patch(Circle((sx, sy), ROBOT_RADIUS_MM, fill=False, color="tab:green", lw=1.5))
+    ax.annotate("", (sx + 45 * math.cos(sh), sy + 45 * math.sin(sh)), (sx, sy),
+                arrowprops=dict(arrowstyle="->", color="tab:green"))
+    ax.plot([sx], [sy], "o", color="tab:green", ms=4, label="start S")
+    ex, ey, _ = trace.poses[-1]
+    if crashed:
+        ax.plot([ex], [ey], "x", color="red", ms=12, mew=3, label="crash")
+    elif lap:
+        ax.plot([ex], [ey], "*", color="gold", mec="black", ms=16, label="lap")
+    else:
+        ax.plot([ex], [ey], "s", color="tab:blue", ms=6, label="end")
+    ax.add_patch(Circle((ex, ey), ROBOT_RADIUS_MM, fill=False, color="tab:blue", lw=1))
+    W, H = world.size
+    ax.set_xlim(-0.02 * W, 1.02 * W)
+    ax.set_ylim(-0.02 * H, 1.02 * H)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    n = trace.sensors.shape[0]
+    title = f"{world.name}: {n} samples"
+    if fitness is not None:
+        title += f", fitness {fitness:.3f}"
+    title += ", lap" if lap else ", crash" if crashed else ""
+    ax.set_title(title)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_activations(trace, path):
+    """Write the scaled input activations (1..32) and the two wheel speeds over the samples."""
+    n_in = trace.inputs.shape[1]
+    fig, axes = plt.subplots(n_in + 2, 1, figsize=(8, 1.3 * (n_in + 2) + 0.6), sharex=True)
+    t = range(trace.inputs.shape[0])
+    for k in range(n_in):
+        ax = axes[k]
+        ax.step(t, trace.inputs[:, k], where="post", color="tab:blue", lw=1)
+        ax.set_ylim(0, 33)
+        ax.set_ylabel(f"input {trace.sensor_ids[k]}")
+    for j, name in enumerate(("left wheel", "right wheel")):
+        ax = axes[n_in + j]
+        ax.step(t, trace.motors[:, j], where="post", color="tab:red", lw=1)
+        lim = max(1, int(abs(trace.motors).max()) if trace.motors.size else 1)
+        ax.set_ylim(-1.3 * lim, 1.3 * lim)
+        ax.set_ylabel(name)
+    axes[-1].set_xlabel("sensor sample")
+    axes[0].set_title("input activations (scaled sensor values, 32 = far) and wheel speeds")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
