@@ -145,17 +145,24 @@ class Chromosome:
                 "size": list(self.size), "segment_bits": self.segment_bits,
                 "segments": [int(v) for v in self.segments]}
 
-    def save(self, path):
-        """Write ``.json`` (text) or ``.npz``; the extension picks the format."""
+    def save(self, path, info=None):
+        """Write ``.json`` (text) or ``.npz``; the extension picks the format.
+
+        ``info`` is an optional JSON-able mapping stored with the chromosome (for example
+        the fitness and generation of an evolved individual); readers ignore it.
+        """
         path = os.fspath(path)
-        meta = {k: v for k, v in self.to_json_dict().items() if k != "segments"}
+        doc = self.to_json_dict()
+        if info:
+            doc["info"] = info
+        meta = {k: v for k, v in doc.items() if k != "segments"}
         tmp = path + ".tmp"
         if path.endswith(".npz"):
             with open(tmp, "wb") as f:
                 np.savez(f, segments=self.segments, meta=np.array(json.dumps(meta)))
         else:
             with open(tmp, "w") as f:
-                json.dump(self.to_json_dict(), f, separators=(",", ":"))
+                json.dump(doc, f, separators=(",", ":"))
                 f.write("\n")
         os.replace(tmp, path)
 
@@ -178,8 +185,8 @@ class Chromosome:
                     meta = json.load(f)
             except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
                 raise FileFormatError(f"{path} is not a chromosome JSON file ({e})") from None
-            if not isinstance(meta, dict):
-                raise FileFormatError(f"{path} is not a chromosome file (no JSON object)")
+            if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                raise FileFormatError(f"{path} is not a chromosome file (format is not {FORMAT!r})")
             segments = meta.get("segments")
             if not isinstance(segments, list) or not all(
                     isinstance(v, int) and not isinstance(v, bool) for v in segments):

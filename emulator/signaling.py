@@ -193,22 +193,25 @@ class SignalState:
         new = object.__new__(SignalState)
         new.__dict__.update(self.__dict__)
         B = keep.size
-        remap = np.full(self.n_modules, -1, np.int64)
-        remap[keep] = np.arange(B)
         new.n_modules = B
         new._buf = np.ascontiguousarray(self._buf[:, keep])
         new._terms = [(np.ascontiguousarray(w[:, keep]), delta) for w, delta in self._terms]
         new._typ = np.ascontiguousarray(self._typ[:, keep])
         new._gate = np.ascontiguousarray(self._gate[:, keep])
         new._bind()
-        # neurons: renumber to the new batch, keeping raster-major order
-        cell = self._nidx // self.n_modules
-        module = remap[self._n_module]
-        sel = module >= 0
-        flat = cell[sel] * B + module[sel]
+        # neurons: renumber to the new batch (a module kept twice is copied), raster-major order
+        B_old = self.n_modules
+        cell = self._nidx // B_old
+        by_module = np.argsort(self._n_module, kind="stable")
+        counts = np.bincount(self._n_module, minlength=B_old)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        sel = np.concatenate([by_module[starts[m]:starts[m] + counts[m]] for m in keep]
+                             + [np.zeros(0, np.int64)]).astype(np.int64)
+        module = np.repeat(np.arange(B), counts[keep])
+        flat = cell[sel] * B + module
         order = np.argsort(flat, kind="stable")
         new._nidx = flat[order]
-        new._n_module = module[sel][order]
+        new._n_module = module[order]
         new._acc = self._acc[sel][order]
         new._n_input = self._n_input[sel][order]
         new._n_driven = new._n_input >= 0

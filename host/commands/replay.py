@@ -13,12 +13,9 @@ import os
 from emulator import Chromosome
 from emulator.errors import CbmError, ConfigError, FileFormatError
 from host.brain_interface import BrainInterface
-from host.episode import EpisodeParams, evaluate
-from host.plots import plot_activations, plot_trajectory
+from host.episode import EpisodeParams
+from host.replay import replay
 from host.world import DEFAULT_WORLD, load_world
-
-TRACE_FORMAT = "cbm-replay-trace"
-TRACE_VERSION = 1
 
 
 def configure(p):
@@ -65,23 +62,9 @@ def main(args):
         raise CbmError(f"--out {args.out} exists and is not a folder")
     os.makedirs(args.out, exist_ok=True)
 
-    res = evaluate(segments[None], world, [args.seed], params, trace_robot=0)
-    tr = res.trace
+    res = replay(segments, world, args.seed, params, args.out,
+                 extra={"chromosome": os.path.abspath(args.chromosome)})
     fit, lap, crashed, n = float(res.fitness[0]), bool(res.lap[0]), bool(res.crashed[0]), int(res.samples[0])
-    plot_trajectory(world, tr, os.path.join(args.out, "trajectory.png"), lap, crashed, fit)
-    plot_activations(tr, os.path.join(args.out, "activations.png"))
-    doc = {"format": TRACE_FORMAT, "version": TRACE_VERSION,
-           "chromosome": os.path.abspath(args.chromosome), "world": world.to_dict(),
-           "seed": args.seed, "params": params.to_dict(),
-           "result": {"fitness": fit, "lap": lap, "crashed": crashed, "samples": n,
-                      "growth_ticks": int(res.growth_ticks[0]),
-                      "growth_stable": bool(res.growth_stable[0])},
-           "trace": tr.to_dict()}
-    tmp = os.path.join(args.out, "trace.json.tmp")
-    with open(tmp, "w") as f:
-        json.dump(doc, f, separators=(",", ":"))
-        f.write("\n")
-    os.replace(tmp, os.path.join(args.out, "trace.json"))
     end = "lap completed" if lap else "crashed" if crashed else "sample limit reached"
     print(f"world {world.name}, seed {args.seed}{', no noise' if args.no_noise else ''}: "
           f"fitness {fit:.4f}, {end} after {n} samples "
