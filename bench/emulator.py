@@ -16,9 +16,8 @@ import statistics
 import sys
 import time
 
-# this script's name would shadow the ``emulator`` package: drop its folder from the path
-_here = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _here]
+# the repository first: this script's own name would otherwise shadow the ``emulator`` package
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 import numpy as np
 

@@ -12,7 +12,7 @@ from matplotlib.patches import Circle, Polygon      # noqa: E402
 
 from .world import ROBOT_RADIUS_MM                  # noqa: E402
 
-__all__ = ["plot_trajectory", "plot_activations"]
+__all__ = ["plot_trajectory", "plot_activations", "plot_fitness"]
 
 
 def _draw_world(ax, world):
@@ -86,4 +86,22 @@ def plot_activations(trace, path):
     axes[0].set_title("input activations (scaled sensor values, 32 = far) and wheel speeds")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_fitness(rows, path, title=None):
+    """Best and mean fitness per generation (like the paper's Fig. 9)."""
+    gens = [r["generation"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(gens, [r["best"] for r in rows], marker="o", ms=3, color="tab:red", label="best")
+    ax.plot(gens, [r["mean"] for r in rows], marker="s", ms=3, color="tab:blue", label="mean")
+    ax.axhline(1.0, color="0.7", lw=0.8, ls="--")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness (clockwise laps)")
+    ax.set_ylim(0, 1.05)
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -1,0 +1,125 @@
+"""Run the paper's evolution experiment (Cho & Song 2000) and write a run folder.
+
+Defaults are the paper's settings: population 100, the better half breeding, one-point
+crossover, segment mutation, the default world; 30 generations.  ``--resume DIR``
+continues an interrupted run exactly; results do not depend on ``--workers`` or ``--dask``.
+"""
+
+import dataclasses
+import os
+
+from emulator.errors import ConfigError
+from emulator.presets import preset_names
+from host.brain_interface import InterfaceParams
+from host.devices import DEVICES
+from host.episode import EpisodeParams
+from host.evolve import EvolutionConfig, run_evolution
+from host.ga import GAParams
+from host.runfolder import RunFolder, RunFolderError
+from host.world import DEFAULT_WORLD
+
+#: option -> (where it lives in EvolutionConfig.to_dict(), default)
+RESULT_OPTIONS = {
+    "generations": (("generations",), 30),
+    "population": (("ga", "population"), GAParams.population),
+    "seed": (("seed",), 0),
+    "mutation_rate": (("ga", "mutation_rate"), GAParams.mutation_rate),
+    "crossover_rate": (("ga", "crossover_rate"), GAParams.crossover_rate),
+    "elites": (("ga", "elites"), GAParams.elites),
+    "max_samples": (("episode", "max_samples"), EpisodeParams.max_samples),
+    "burst_steps": (("episode", "interface", "burst_steps"), InterfaceParams.burst_steps),
+    "size": (("episode", "interface", "size"), "8x8x8"),
+    "preset": (("episode", "interface", "preset"), InterfaceParams.preset),
+    "world": (("world", "name"), DEFAULT_WORLD),
+}
+
+
+def configure(p):
+    g = p.add_argument_group("experiment (recorded in the run folder)")
+    g.add_argument("--generations", type=int, help="generations to run (default 30)")
+    g.add_argument("--population", type=int, help="population size (default 100)")
+    g.add_argument("--seed", type=int, help="run seed (default 0)")
+    g.add_argument("--world", help=f"packaged world name or world .json file (default {DEFAULT_WORLD})")
+    g.add_argument("--mutation-rate", type=float, help=f"per-segment mutation probability "
+                   f"(default {GAParams.mutation_rate})")
+    g.add_argument("--crossover-rate", type=float, help=f"pair crossover probability "
+                   f"(default {GAParams.crossover_rate})")
+    g.add_argument("--elites", type=int, help=f"best individuals kept unchanged (default {GAParams.elites})")
+    g.add_argument("--max-samples", type=int, help=f"sensor samples per evaluation "
+                   f"(default {EpisodeParams.max_samples})")
+    g.add_argument("--burst-steps", type=int, help=f"signaling steps per sensor sample "
+                   f"(default {InterfaceParams.burst_steps})")
+    g.add_argument("--size", help="CoDi box XxYxZ (default 8x8x8)")
+    g.add_argument("--preset", choices=preset_names(), help="CoDi preset (default cho-song)")
+    r = p.add_argument_group("run")
+    r.add_argument("--out", help="run folder to create (default runs/seed-S)")
+    r.add_argument("--resume", metavar="DIR", help="continue the interrupted run in DIR")
+    r.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the number of CPUs)")
+    r.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler instead")
+    r.add_argument("--device", default="emulator", help=f"CoDi back end: {', '.join(DEVICES)}")
+    r.add_argument("--no-progress", action="store_true", help="no progress display")
+
+
+def _get(d, path):
+    for k in path:
+        d = d[k]
+    return d
+
+
+def _given(args):
+    return {k: getattr(args, k) for k in RESULT_OPTIONS if getattr(args, k) is not None}
+
+
+def build_config(args):
+    v = {k: (_given(args).get(k, default)) for k, (_, default) in RESULT_OPTIONS.items()}
+    iface = InterfaceParams(size=v["size"], preset=v["preset"], burst_steps=v["burst_steps"])
+    episode = EpisodeParams(interface=iface, max_samples=v["max_samples"])
+    ga = GAParams(population=v["population"], mutation_rate=v["mutation_rate"],
+                  crossover_rate=v["crossover_rate"], elites=v["elites"])
+    return EvolutionConfig(episode, ga, v["world"], v["generations"], v["seed"])
+
+
+def _check_resume(args):
+    """Options given with --resume must agree with the run's recorded configuration."""
+    stored = RunFolder(args.resume).read_config()
+    given = _given(args)
+    if not given:
+        return
+    new = build_config(args).to_dict()
+    for k in given:
+        path = RESULT_OPTIONS[k][0]
+        try:
+            old_v = _get(stored, path)
+        except (KeyError, TypeError):
+            raise RunFolderError(f"{args.resume}/config.json is not an evolution configuration") from None
+        new_v = _get(new, path)
+        if old_v != new_v:
+            opt = "--" + k.replace("_", "-")
+            raise RunFolderError(f"{args.resume} was run with {opt} {old_v}, not {given[k]}; "
+                                 f"resume it without {opt} or start a new run with --out")
+
+
+def main(args):
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise ConfigError(f"--workers must be at least 1, not {workers}")
+    if args.device not in DEVICES:
+        raise ConfigError(f"unknown device {args.device!r}; devices: {', '.join(DEVICES)}")
+    if args.resume:
+        if args.out:
+            raise ConfigError("give either --out (a new run) or --resume (an old one), not both")
+        _check_resume(args)
+        folder, config = args.resume, None
+    else:
+        config = build_config(args)
+        folder = args.out or os.path.join("runs", f"seed-{config.seed}")
+    rows = run_evolution(folder, config, resume=bool(args.resume), workers=workers, dask=args.dask,
+                         device=args.device, progress=not args.no_progress)
+    first = next((r["generation"] for r in rows if r["laps"] > 0), None)
+    last = rows[-1]
+    print(f"run folder {folder}: {len(rows)} generations, best fitness {last['best']:.3f} "
+          f"(mean {last['mean']:.3f}) in the last one; "
+          + (f"first lap in generation {first}" if first is not None else "no lap"))
+    print(f"wrote {os.path.join(folder, 'fitness.png')}, trajectory.png, activations.png, best.json")
+    return 0
