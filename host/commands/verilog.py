@@ -1,0 +1,39 @@
+"""Generate synthesizable Verilog of the machine for one configuration.
+
+    cbm verilog --size 8x8x8 --lanes 4 [--preset codi-1bit] -o machine.v
+
+The top module (``--name``, default ``cbm_machine``) has the clock, the reset and the host
+streams (``docs/machine.md``).  ``-o -`` writes to standard output.
+"""
+
+import sys
+
+from emulator.errors import ConfigError
+from hdl.options import add_machine_options, config_from_args, parse_lanes
+
+
+def configure(p):
+    add_machine_options(p)
+    p.add_argument("-o", "--output", required=True, help="Verilog file to write ('-': stdout)")
+    p.add_argument("--name", default="cbm_machine", help="top module name (default cbm_machine)")
+
+
+def main(args):
+    from hdl.verilog import convert          # Amaranth is imported only when needed
+
+    cfg = config_from_args(args, args.size)
+    lanes = parse_lanes(args.lanes)
+    text = convert(cfg, lanes, name=args.name)
+    if args.output == "-":
+        sys.stdout.write(text)
+        return 0
+    try:
+        with open(args.output, "w") as f:
+            f.write(text)
+    except IsADirectoryError:
+        raise ConfigError(f"output {args.output} is a directory") from None
+    X, Y, Z = cfg.size
+    print(f"wrote {args.output}: module {args.name}, {X}x{Y}x{Z} {cfg.preset.name}, {lanes} "
+          f"lane{'s' if lanes > 1 else ''}, {cfg.n_inputs} inputs, {cfg.n_channels} channels, "
+          f"{text.count(chr(10))} lines")
+    return 0

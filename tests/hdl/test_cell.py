@@ -1,0 +1,177 @@
+"""hdl.cell.Cell against the reference rule (emulator.local_rule), case by case.
+
+Every own type and gate (0..5) appears equally often; everything else (own acc and sig, the
+six neighbours' type, gate, sig and growth mask, the sign mask, the drive, the growth tick)
+is random.  Each case checks both phases at once (``grow_next``/``changed`` against
+``growth_update``, ``signal_next`` against ``signal_update``) and the ``next`` multiplexer.
+"""
+
+import numpy as np
+import pytest
+from amaranth import Cat, Fragment
+from amaranth.sim import Simulator
+
+from emulator.errors import ConfigError
+from emulator.local_rule import growth_update, signal_update
+from emulator.phenotype import pack_words, unpack_words, word_bits
+from emulator.presets import get_preset
+from hdl.cell import Cell, NEIGHBOUR_LAYOUT, state_layout
+
+CUSTOM = get_preset("cho-song").replace(
+    name="custom", wrap_x=True, growth_schedule=((True, False), (False, True), (True, True)),
+    seed_lattice=(2, 1, 1), threshold=1, reset_below=-4, acc_bits=6)
+
+
+def random_cases(preset, n, rng, drive_max):
+    """``n`` random cases: dict of arrays (own fields, (n, 6) neighbour fields, ...)."""
+    p = preset
+    own_type = np.arange(n) % 4
+    own_gate = (np.arange(n) // 4) % 6
+    c = {
+        "type": own_type, "gate": own_gate,
+        "acc": rng.integers(p.acc_min, p.acc_max + 1, n),
+        "sig": rng.integers(-1, 2, n),
+        "sign": rng.integers(0, 64, n),
+        "n_type": rng.integers(0, 4, (n, 6)),
+        "n_gate": rng.integers(0, 6, (n, 6)),
+        "n_sig": rng.integers(-1, 2, (n, 6)),
+        "n_grow": rng.integers(0, 64, (n, 6)),
+        "drive": rng.integers(0, drive_max + 1, n),
+        "tick": rng.integers(0, p.growth_period, n),
+        "signal": rng.integers(0, 2, n),
+    }
+    # a tenth of the cases with 2-bit sig values outside {-1, 0, 1} (-2): the rule is
+    # arithmetic on whatever the state word holds, and so is the gateware
+    odd = rng.random(n) < 0.1
+    c["n_sig"][odd] = rng.integers(-2, 2, (int(odd.sum()), 6))
+    # a fifth with every neighbour a neuron, axon or dendrite, to crowd the growth counts
+    busy = rng.random(n) < 0.2
+    c["n_type"][busy] = rng.integers(1, 4, (int(busy.sum()), 6))
+    return c
+
+
+def expected(preset, c):
+    # growth_update takes one tick for all its cases: group the cases by tick
+    n = len(c["type"])
+    new_type = np.empty(n, np.int64)
+    new_gate = np.empty(n, np.int64)
+    for t in range(preset.growth_period):
+        sel = c["tick"] == t
+        if sel.any():
+            nt, ng = growth_update(preset, t, c["type"][sel], c["gate"][sel], c["n_type"][sel],
+                                   c["n_gate"][sel], c["n_grow"][sel])
+            new_type[sel], new_gate[sel] = nt, ng
+    new_acc, new_sig = signal_update(preset, c["type"], c["gate"], c["acc"], c["sig"], c["sign"],
+                                     c["n_type"], c["n_gate"], c["n_sig"], c["drive"])
+    ab = preset.acc_bits
+    grow_word = pack_words(new_type, new_gate, c["acc"], c["sig"], ab)
+    sig_word = pack_words(c["type"], c["gate"], new_acc, new_sig, ab)
+    return grow_word, sig_word, (new_type != c["type"]).astype(np.int64)
+
+
+def _pack_inputs(preset, cell, c, i):
+    """One case as the integer value of Cat(own, sign, nbr, tick_a, tick_d, drive, signal)."""
+    ab = preset.acc_bits
+    own = int(pack_words(c["type"][i], c["gate"][i], c["acc"][i], c["sig"][i], ab))
+    nbr = 0
+    for d in range(6):
+        v = (int(c["n_type"][i, d]) | int(c["n_gate"][i, d]) << 2
+             | (int(c["n_sig"][i, d]) & 3) << 5 | int(c["n_grow"][i, d]) << 7)
+        nbr |= v << (13 * d)
+    tick_a, tick_d = preset.growth_schedule[int(c["tick"][i])]
+    v = own
+    off = word_bits(ab)
+    v |= int(c["sign"][i]) << off
+    off += 6
+    v |= nbr << off
+    off += 6 * 13
+    v |= int(tick_a) << off
+    v |= int(tick_d) << (off + 1)
+    v |= int(c["drive"][i]) << (off + 2)
+    v |= int(c["signal"][i]) << (off + 2 + cell.drive_bits)
+    return v
+
+
+def run_cell(preset, c, drive_bits):
+    cell = Cell(preset, drive_bits)
+    assert NEIGHBOUR_LAYOUT.size == 13
+    inputs = Cat(cell.own.as_value(), cell.sign, cell.nbr.as_value(), cell.tick_a, cell.tick_d,
+                 cell.drive, cell.signal)
+    outputs = Cat(cell.grow_next.as_value(), cell.signal_next.as_value(), cell.next.as_value(),
+                  cell.changed)
+    wb = word_bits(preset.acc_bits)
+    n = len(c["type"])
+    values = [_pack_inputs(preset, cell, c, i) for i in range(n)]
+    got = []
+
+    async def tb(ctx):
+        for v in values:
+            ctx.set(inputs, v)
+            got.append(ctx.get(outputs))
+
+    sim = Simulator(cell)
+    sim.add_testbench(tb)
+    sim.run()
+    mask = (1 << wb) - 1
+    g = np.array([[o & mask, (o >> wb) & mask, (o >> 2 * wb) & mask, (o >> 3 * wb) & 1]
+                  for o in got], np.int64)
+    return g[:, 0], g[:, 1], g[:, 2], g[:, 3]
+
+
+def describe(preset, c, i):
+    return {k: (v[i].tolist() if hasattr(v[i], "tolist") else v[i]) for k, v in c.items()}
+
+
+@pytest.mark.parametrize("preset,drive_bits,n", [
+    ("cho-song", 4, 10_000),
+    ("codi-1bit", 4, 10_000),
+    (CUSTOM, 7, 4_000),
+])
+def test_cell_matches_local_rule(preset, drive_bits, n):
+    p = get_preset(preset)
+    rng = np.random.default_rng({"cho-song": 11, "codi-1bit": 13, "custom": 17}[p.name])
+    c = random_cases(p, n, rng, (1 << drive_bits) - 1)
+    want_grow, want_sig, want_changed = expected(p, c)
+    got_grow, got_sig, got_next, got_changed = run_cell(p, c, drive_bits)
+    # every type and gate was exercised
+    assert {(t, g) for t, g in zip(c["type"], c["gate"])} == {(t, g) for t in range(4) for g in range(6)}
+    for name, got, want in (("grow_next", got_grow, want_grow), ("signal_next", got_sig, want_sig),
+                            ("changed", got_changed, want_changed)):
+        bad = np.flatnonzero(got != want)
+        assert bad.size == 0, (f"{p.name}: {name} differs in {bad.size} of {n} cases; first: "
+                               f"{describe(p, c, bad[0])}, got {unpack_words(got[bad[:1]], p.acc_bits)}, "
+                               f"want {unpack_words(want[bad[:1]], p.acc_bits)}")
+    want_next = np.where(c["signal"] == 1, want_sig, want_grow)
+    assert np.array_equal(got_next, want_next)
+    # the cases were not trivial: growth happened, neurons fired and reset, accumulators saturated
+    t, g, a, s = unpack_words(want_sig, p.acc_bits)
+    neuron = c["type"] == 1
+    assert want_changed.sum() > n // 20
+    assert (s[neuron] == 1).sum() > n // 100
+    assert ((c["acc"] + c["drive"] > p.acc_max) & neuron).any()
+
+
+def test_state_layout_is_the_emulator_word():
+    lay = state_layout(5)
+    assert lay.size == word_bits(5) == 12
+    assert [(name, f.offset, f.width) for name, f in lay] == [
+        ("type", 0, 2), ("gate", 2, 3), ("sig", 5, 2), ("acc", 7, 5)]
+
+
+@pytest.mark.parametrize("kw,msg", [
+    (dict(preset="no-such"), "unknown preset 'no-such'"),
+    (dict(preset=3), "preset must be a name"),
+    (dict(drive_bits=0), "drive_bits must be an integer in 1..7, not 0"),
+    (dict(drive_bits=8), "drive_bits must be an integer in 1..7, not 8"),
+])
+def test_cell_refuses_bad_parameters(kw, msg):
+    with pytest.raises(ConfigError, match=msg):
+        Cell(**kw)
+
+
+def test_cell_parameters_are_read_only():
+    c = Cell("codi-1bit", 3)
+    Fragment.get(c, None)
+    assert c.preset.name == "codi-1bit" and c.drive_bits == 3
+    with pytest.raises(AttributeError):
+        c.preset = get_preset("cho-song")

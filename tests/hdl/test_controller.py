@@ -1,0 +1,182 @@
+"""hdl.controller: the command state machine, seen through the machine's host streams.
+
+Stream behaviour (a host that pauses between words and holds ``rsp.ready`` low), the answer
+to an unknown opcode, ``busy``/``done``, the cycle counter, and the corner cases of the
+commands (a burst of 0 steps, growing an all-zero genotype).
+"""
+
+import numpy as np
+
+from emulator import grow, random_chromosomes
+from hdl import protocol as proto
+from hdl.machine import Machine, machine_config
+from hdl.sim import peek_phenotype, simulate
+
+
+async def slow_transaction(ctx, mach, request, rng, p_valid=0.5, p_ready=0.4):
+    """Send a request with random gaps and random back-pressure; returns the packet."""
+    words = list(request.words)
+    i = 0
+    packet = []
+    offering = False
+    while True:
+        if not offering and i < len(words) and rng.random() < p_valid:
+            ctx.set(mach.cmd.payload, words[i])
+            ctx.set(mach.cmd.valid, 1)
+            offering = True
+        ready = int(rng.random() < p_ready)
+        ctx.set(mach.rsp.ready, ready)
+        _, _, c_ready, r_valid, r_payload = await ctx.tick().sample(
+            mach.cmd.ready, mach.rsp.valid, mach.rsp.payload.as_value())
+        if offering and c_ready:
+            i += 1
+            offering = False
+            ctx.set(mach.cmd.valid, 0)
+        if r_valid and ready:
+            packet.append(r_payload & 0xFFFFFFFF)
+            if r_payload >> 32:
+                ctx.set(mach.rsp.ready, 0)
+                return request.decode(packet)
+
+
+def test_a_pausing_host_gets_the_same_answers():
+    rng = np.random.default_rng(3)
+    cfg = machine_config("4x4x2", "cho-song")
+    cfg = cfg.replace(input_cells=[(x, y, 1) for x in range(4) for y in range(4)],
+                      channels=[[(x, 0, 0) for x in range(4)], [(1, 1, 1), (2, 2, 1)]])
+    segs = random_chromosomes(cfg, 1, rng, seed_probability=0.4)[0]
+    mach = Machine(cfg, 2)
+    p = mach.protocol
+    fast, slow = {}, {}
+
+    async def session(ctx, run, out):
+        out["info"] = await run(p.info())
+        await run(p.load_genotype(segs))
+        out["grow"] = await run(p.grow())
+        out["pheno"] = await run(p.read_phenotype())
+        await run(p.signal(np.full(cfg.n_inputs, 5), 6))
+        out["outputs"] = await run(p.read_outputs())
+        out["pheno2"] = await run(p.read_phenotype())
+        st = await run(p.status())
+        out["status"] = (st.ticks, st.stable, st.grown)
+
+    async def tb(ctx, drv):
+        async def run_fast(req):
+            return (await drv.run(ctx, req)).result
+        await session(ctx, run_fast, fast)
+
+        async def run_slow(req):
+            return await slow_transaction(ctx, mach, req, rng)
+        await session(ctx, run_slow, slow)
+
+    simulate(mach, tb)
+    g = grow(cfg, segs)
+    assert fast["grow"] == proto.GrowResult(int(g.ticks[0]), bool(g.stable[0]))
+    assert np.array_equal(fast["pheno"], g.phenotype.words()[0])
+    for k in fast:
+        a, b = fast[k], slow[k]
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, k
+    assert np.abs(fast["outputs"]).sum() > 0
+
+
+def test_unknown_opcode_gets_an_error_acknowledge():
+    mach = Machine(machine_config("2x2x2"), 1)
+    p = mach.protocol
+    seen = {}
+
+    async def tb(ctx, drv):
+        r = await drv.run(ctx, p.raw(0x7E, 5, ack_opcode=proto.OP_ERROR))
+        seen["err"] = (r.packet, r.cycles)
+        r = await drv.run(ctx, p.raw(0x00, ack_opcode=proto.OP_ERROR))
+        seen["zero"] = r.packet
+        r = await drv.info(ctx)                       # still answers afterwards
+        seen["info"] = r.result
+
+    simulate(mach, tb)
+    assert seen["err"] == ([0xFF00007E], mach.timing.unknown())
+    assert seen["zero"] == [0xFF000000]
+    assert seen["info"] == mach.protocol.expected_info()
+
+
+def test_busy_and_done():
+    mach = Machine(machine_config("4x2x2"), 1)
+    trace = []
+
+    async def tb(ctx, drv):
+        ctx.set(mach.rsp.ready, 1)
+        ctx.set(mach.cmd.payload, proto.command_word(proto.OP_GROW))
+        ctx.set(mach.cmd.valid, 1)
+        for _ in range(mach.timing.grow(1) + 4):
+            _, _, ready, busy, done = await ctx.tick().sample(mach.cmd.ready, mach.busy, mach.done)
+            trace.append((ready, busy, done))
+            if ready:
+                ctx.set(mach.cmd.valid, 0)
+
+    simulate(mach, tb)
+    # a zero genotype grows nothing: one tick, stable
+    accept = next(i for i, t in enumerate(trace) if t[0])
+    done = [i for i, t in enumerate(trace) if t[2]]
+    assert done == [accept + mach.timing.grow(1)]                  # one strobe, on time
+    busy = [i for i, t in enumerate(trace) if t[1]]
+    assert busy == list(range(accept + 1, done[0]))
+
+
+def test_cycle_counter_counts_cycles_since_reset():
+    mach = Machine(machine_config("2x2x2"), 2)
+    seen = []
+
+    async def tb(ctx, drv):
+        await drv.tick(ctx, 37)
+        for _ in range(3):
+            r = await drv.status(ctx)
+            seen.append((r.result.cycles, r.accepted))
+            await drv.tick(ctx, 5)
+
+    simulate(mach, tb)
+    assert seen[0] == (37, 37)
+    assert all(c == a for c, a in seen)
+
+
+def test_zero_step_burst_and_outputs_cleared():
+    cfg = machine_config("4x4x4", "cho-song")
+    cfg = cfg.replace(input_cells=[(x, y, z) for z in range(4) for y in range(4) for x in range(4)],
+                      channels=[[(x, y, 2) for y in range(4) for x in range(4)]])
+    segs = random_chromosomes(cfg, 1, 9, seed_probability=0.5)[0]
+    mach = Machine(cfg, 4)
+    seen = {}
+
+    async def tb(ctx, drv):
+        await drv.load_genotype(ctx, segs)
+        await drv.grow(ctx)
+        await drv.signal(ctx, np.full(cfg.n_inputs, 7), 8)
+        seen["busy"] = (await drv.read_outputs(ctx)).result
+        before = peek_phenotype(ctx, mach)
+        r = await drv.signal(ctx, np.zeros(cfg.n_inputs, int), 0)
+        seen["k0"] = r.cycles
+        seen["same"] = np.array_equal(before, peek_phenotype(ctx, mach))
+        seen["zero"] = (await drv.read_outputs(ctx)).result
+
+    simulate(mach, tb)
+    assert seen["busy"][0] != 0
+    assert seen["k0"] == mach.timing.signal(0) == cfg.n_inputs + 2
+    assert seen["same"] and seen["zero"].tolist() == [0]
+
+
+def test_status_grown_flag_and_growing_a_zero_genotype():
+    cfg = machine_config("4x4x2", "codi-1bit")
+    mach = Machine(cfg, 2)
+    seen = []
+
+    async def tb(ctx, drv):
+        seen.append((await drv.status(ctx)).result)
+        r = await drv.grow(ctx)                      # the genotype memory starts all zero
+        seen.append(r.result)
+        seen.append((await drv.status(ctx)).result)
+        await drv.load_genotype(ctx, np.zeros(cfg.n_cells, np.uint16))
+        seen.append((await drv.status(ctx)).result)
+
+    simulate(mach, tb)
+    assert (seen[0].grown, seen[0].ticks) == (False, 0)
+    assert seen[1] == proto.GrowResult(4, True)          # one whole period of 4 ticks
+    assert (seen[2].ticks, seen[2].stable, seen[2].grown) == (4, True, True)
+    assert seen[3].grown is False

@@ -1,0 +1,170 @@
+"""The whole machine against the golden model (emulator.grow, emulator.SignalState).
+
+For random chromosomes: LOAD_GENOTYPE, GROW (ticks, stability and the whole phenotype),
+STATUS, READ_PHENOTYPE, then bursts of signaling steps with changing random drives (at least
+30 steps per chromosome); after every command the whole phenotype memory and (READ_OUTPUTS)
+the channel sums are compared, and every command's cycle count with ``emulator.timing``
+(``done`` must rise exactly in the predicted cycle).  See ``gateware_check.check_machine``.
+
+The default run uses fixed seeds (a few minutes); ``-m slow`` runs at least 1000 random
+chromosomes over many random configurations.
+"""
+
+import zlib
+
+import numpy as np
+import pytest
+
+from emulator import MachineConfig
+from emulator.errors import ChromosomeError, ConfigError
+from emulator.presets import get_preset
+from hdl.machine import Machine, face_centre_io, machine_config
+from hdl.protocol import Protocol
+
+from gateware_check import check_machine, chromosomes_for, make_config
+
+CUSTOM = get_preset("codi-1bit").replace(
+    name="custom", wrap_y=False, growth_schedule=((True, False), (False, True)),
+    seed_lattice=(2, 2, 1), threshold=1, reset_below=-6, acc_bits=6, seed_probability=0.4)
+
+# (size, preset, lanes, chromosomes, extra configuration)
+CI_CASES = [
+    ((4, 4, 4), "cho-song", 1, 2, {}),
+    ((4, 4, 4), "codi-1bit", 1, 2, {}),
+    ((6, 4, 5), "cho-song", 2, 2, {}),
+    ((6, 4, 5), "codi-1bit", 3, 1, {}),
+    ((8, 8, 8), "codi-1bit", 4, 1, {}),
+    ((8, 8, 8), "cho-song", 4, 1, {}),
+    ((5, 3, 2), CUSTOM, 1, 2, {"drive_max": 127}),
+    ((6, 3, 4), "codi-1bit", 6, 2, {"max_growth_ticks": 6, "drive_max": 3}),
+]
+
+
+def _id(case):
+    size, preset, lanes, n, extra = case
+    name = preset if isinstance(preset, str) else preset.name
+    return f"{'x'.join(map(str, size))}-{name}-L{lanes}" + "".join(f"-{k}{v}" for k, v in extra.items())
+
+
+@pytest.mark.parametrize("case", CI_CASES, ids=_id)
+def test_machine_matches_golden_model(case):
+    size, preset, lanes, n, extra = case
+    rng = np.random.default_rng(zlib.crc32(_id(case).encode()))
+    cfg = make_config(size, preset, rng, **extra)
+    chroms = np.concatenate([chromosomes_for(cfg, 1, rng, dense=bool(i % 2)) for i in range(n)])
+    stats = check_machine(cfg, lanes, chroms, rng, bursts=10, steps=(3, 4))
+    assert all(s["steps"] >= 30 for s in stats)
+    # the run exercised the machine: something grew and something was active
+    assert sum(s["neurons"] for s in stats) > 0
+    if extra.get("max_growth_ticks"):
+        assert any(not s["stable"] for s in stats), "the tick limit was never reached"
+
+
+def test_machine_activity_is_nontrivial():
+    """A dense chromosome in a small closed box: outputs must be non-zero somewhere."""
+    rng = np.random.default_rng(5)
+    cfg = make_config((4, 4, 3), "cho-song", rng, n_inputs=48, n_channels=2, channel_cells=24)
+    chroms = chromosomes_for(cfg, 1, rng, dense=True)
+    stats = check_machine(cfg, 2, chroms, rng, bursts=8, steps=(4, 4))
+    assert stats[0]["activity"] > 0
+
+
+# --- bad input --------------------------------------------------------------------------
+
+def test_lanes_must_divide_x():
+    cfg = MachineConfig("6x4x2")
+    with pytest.raises(ConfigError, match=r"lanes \(4\) must divide the box's X size \(6\)"):
+        Machine(cfg, 4)
+
+
+@pytest.mark.parametrize("lanes", [0, -1, 1.5, True, "2"])
+def test_lanes_must_be_a_positive_integer(lanes):
+    with pytest.raises(ConfigError, match="lanes must be a positive integer"):
+        Machine(MachineConfig("4x4x4"), lanes)
+
+
+def test_config_must_be_a_machine_config():
+    with pytest.raises(ConfigError, match="config must be an emulator.MachineConfig, not dict"):
+        Machine({"size": "4x4x4"}, 1)
+
+
+def test_size_zero_unknown_preset_and_outside_cell_are_refused():
+    with pytest.raises(ConfigError, match="size must be positive in every dimension, not 0x4x4"):
+        machine_config("0x4x4")
+    with pytest.raises(ConfigError, match="unknown preset 'nope'"):
+        machine_config("4x4x4", "nope")
+    with pytest.raises(ConfigError, match=r"input_cells\[1\] \(4, 0, 0\) is outside the 4x4x4 box"):
+        machine_config("4x4x4", input_cells=[(0, 0, 0), (4, 0, 0)])
+
+
+def test_chromosome_of_the_wrong_size_is_refused_at_load():
+    proto = Protocol(machine_config("4x4x4"), 2)
+    with pytest.raises(ChromosomeError, match="chromosome has 63 segments but the 4x4x4 box has 64 cells"):
+        proto.load_genotype(np.zeros(63, np.uint16))
+    with pytest.raises(ChromosomeError, match="wider than the segment width of 7 bits"):
+        proto.load_genotype(np.full(64, 200, np.uint16))
+
+
+def test_too_large_channel_is_refused():
+    from hdl.protocol import MAX_CHANNEL_CELLS, channel_bits
+    assert MAX_CHANNEL_CELLS == 32768
+    cells = [(x, y, z) for z in range(33) for y in range(33) for x in range(33)]
+    ok = MachineConfig("33x33x33", channels=[cells[:32768]])
+    assert channel_bits(ok) == 32
+    cfg = ok.replace(channels=[cells[:32769]])
+    with pytest.raises(ConfigError, match=r"channels\[0\] has 32769 cells; a channel may have at most 32768"):
+        Machine(cfg, 1)
+
+
+def test_machine_elaborates_once():
+    from amaranth import Fragment
+    m = Machine(machine_config("2x2x2"), 1)
+    Fragment.get(m, None)
+    with pytest.raises(RuntimeError, match="a Machine elaborates once"):
+        Fragment.get(m, None)
+
+
+def test_machine_parameters_are_read_only():
+    m = Machine(machine_config("4x2x2"), 2)
+    from amaranth import Fragment
+    Fragment.get(m, None)
+    assert m.lanes == 2 and m.words == 8 and m.config.size == (4, 2, 2)
+    with pytest.raises(AttributeError):
+        m.lanes = 1
+
+
+def test_face_centre_io():
+    inputs, channels, names = face_centre_io((8, 6, 4))
+    assert inputs == [(0, 3, 2), (7, 3, 2), (4, 0, 2), (4, 5, 2)]
+    assert channels == [[(4, 3, 3)], [(4, 3, 0)]] and names == ["left", "right"]
+    inputs, channels, names = face_centre_io((1, 1, 1))
+    assert inputs == [(0, 0, 0)] and channels == [[(0, 0, 0)]] and names == ["left"]
+
+
+# --- slow: at least 1000 random chromosomes -------------------------------------------
+
+def _random_geometry(rng):
+    while True:
+        size = tuple(int(v) for v in rng.integers(1, 9, 3))
+        if 4 <= np.prod(size) <= 160:
+            break
+    divisors = [d for d in range(1, size[0] + 1) if size[0] % d == 0]
+    lanes = int(rng.choice(divisors))
+    preset = ["cho-song", "codi-1bit", CUSTOM][int(rng.integers(0, 3))]
+    return size, preset, lanes
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("block", range(30))
+def test_machine_random_slow(block):
+    """30 blocks x 40 chromosomes = 1200 random cases, each block a random configuration."""
+    rng = np.random.default_rng(1000 + block)
+    size, preset, lanes = _random_geometry(rng)
+    extra = {}
+    if rng.random() < 0.3:
+        extra["max_growth_ticks"] = int(rng.integers(1, 12))
+    extra["drive_max"] = int(rng.choice([1, 3, 15, 127]))
+    cfg = make_config(size, preset, rng, n_inputs=int(rng.integers(1, 30)),
+                      n_channels=int(rng.integers(0, 4)), **extra)
+    chroms = np.concatenate([chromosomes_for(cfg, 1, rng, dense=bool(i % 2)) for i in range(40)])
+    check_machine(cfg, lanes, chroms, rng, bursts=4, steps=(0, 6), readback=block % 5 == 0)
