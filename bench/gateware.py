@@ -1,11 +1,15 @@
-"""Amaranth-simulator speed of the gateware: cycles and cell updates per second.
+"""Simulation speed of the gateware: Amaranth's simulator against Verilator, same machine.
 
     python bench/gateware.py --quick      # 8x8x8 with 1 and 4 lanes, under a minute
     python bench/gateware.py              # also 2 and 8 lanes, more repeats
 
 For each configuration one machine is simulated: a random chromosome is loaded and grown
 (timed once), then bursts of signaling steps are timed, each burst a separate measurement;
-the figures are medians over the bursts.  "Cell updates" counts simulated cell updates
+the figures are medians over the bursts.  The same configuration and chromosome then run on
+the generated Verilog compiled with Verilator (``host.device.verilator``; the compile is
+timed apart and cached), driven through the same host protocol, with longer bursts so each
+measurement lasts long enough; ``verilator_speedup`` is the ratio of the two signaling
+rates, measured in this process.  "Cell updates" counts simulated cell updates
 (N cells per pass); the hardware does ``N / pass_period`` of them per clock cycle
 (``emulator.timing``), which is printed too.  The last line is a JSON object;
 ``pysim_cycles_per_s`` is the 8x8x8, 1-lane signaling figure.
@@ -58,6 +62,30 @@ def bench(size, lanes, preset, repeats, steps):
     out["signal_cycles_per_s"] = round(cps)
     out["signal_cycles_per_s_runs"] = [round(r) for r in rates]
     out["cell_updates_per_s"] = round(cps * tm.cell_updates_per_cycle())
+    out.update(bench_verilator(cfg, lanes, segs, repeats, steps * 100))
+    out["verilator_speedup"] = round(out["verilator_cycles_per_s"] / cps, 1)
+    return out
+
+
+def bench_verilator(cfg, lanes, segs, repeats, steps):
+    from hdl.protocol import Protocol
+    from host.device.verilator import VerilatorTransport, _load, build_library
+    t = time.perf_counter()
+    lib = _load(build_library(cfg, lanes))
+    out = {"verilator_build_s": round(time.perf_counter() - t, 2)}
+    proto = Protocol(cfg, lanes)
+    tr = VerilatorTransport(lib)
+    tr.transact(proto.load_genotype(segs))
+    tr.transact(proto.grow())
+    req = proto.signal(np.ones(cfg.n_inputs, np.int64), steps)
+    rates = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        _, acc, done = tr.transact(req)
+        rates.append((done - acc) / (time.perf_counter() - t))
+    tr.close()
+    out["verilator_cycles_per_s"] = round(statistics.median(rates))
+    out["verilator_cycles_per_s_runs"] = [round(r) for r in rates]
     return out
 
 
@@ -80,16 +108,22 @@ def main(argv=None):
               f"{r['grow_cycles_per_s']:>6} cycles/s growing, "
               f"{r['cell_updates_per_s']:>7} cell updates/s simulated; hardware "
               f"{r['hw_cell_updates_per_cycle']} cell updates/cycle (pass {r['pass_period']} cycles)")
+        print(f"    verilator: {r['verilator_cycles_per_s']:>9} cycles/s signaling (median of {repeats}; "
+              f"build {r['verilator_build_s']} s) = {r['verilator_speedup']}x Amaranth's simulator")
     by_lanes = {r["lanes"]: r for r in results}
     summary = {
         "bench": "gateware",
-        "simulator": "amaranth pysim",
+        "simulators": "amaranth pysim, verilator",
         "python": platform.python_version(),
         "quick": args.quick,
         "pysim_cycles_per_s": by_lanes[1]["signal_cycles_per_s"],
         "pysim_cell_updates_per_s": by_lanes[1]["cell_updates_per_s"],
         "pysim_cycles_per_s_4_lanes": by_lanes[4]["signal_cycles_per_s"],
         "pysim_cell_updates_per_s_4_lanes": by_lanes[4]["cell_updates_per_s"],
+        "verilator_cycles_per_s": by_lanes[1]["verilator_cycles_per_s"],
+        "verilator_speedup": by_lanes[1]["verilator_speedup"],
+        "verilator_cycles_per_s_4_lanes": by_lanes[4]["verilator_cycles_per_s"],
+        "verilator_speedup_4_lanes": by_lanes[4]["verilator_speedup"],
         "wall_s": round(time.perf_counter() - t0, 1),
         "configs": results,
     }

@@ -8,9 +8,9 @@ A robot that crashes or completes a lap leaves the batch (its module too, with t
 A robot's result depends only on its chromosome, the world, the parameters and its own seed:
 never on the other robots of the batch, their order or their number.  The CoDi machine is
 reached only through a *backend* with ``grow(config, segments) -> modules`` whose modules
-have ``ticks``, ``stable``, ``burst(drives, steps)`` and ``select(keep)``; ``EmulatorBackend``
-(the default) is the golden model, and other back ends (gateware simulation, Verilator) only
-have to give the same channel sums.
+have ``ticks``, ``stable``, ``burst(drives, steps)`` and ``select(keep)``; ``host.device``
+provides one for every device (``DeviceBackend("emulator" | "sim" | "verilator")``), all
+giving the same channel sums; ``EmulatorBackend`` (the golden model) is the default.
 """
 
 import math
@@ -18,15 +18,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from emulator import grow, SignalState, validate_segments
+from emulator import validate_segments
 from emulator.errors import ConfigError, InputError
 from .brain_interface import InterfaceParams, BrainInterface
+from .device import DeviceBackend
 from .fitness import ClockwiseProgress
 from .robot import RobotParams, RobotBatch
 from .sensors import N_SENSORS
 from .world import load_world
 
-__all__ = ["EpisodeParams", "EmulatorBackend", "EmulatorModules", "Trace", "EpisodeResult",
+__all__ = ["EpisodeParams", "EmulatorBackend", "Trace", "EpisodeResult",
            "evaluate", "DEFAULT_MAX_SAMPLES"]
 
 #: 4000 samples = 400 s of robot time at the default 100 ms step.  A lap of the default world
@@ -69,36 +70,11 @@ class EpisodeParams:
                    d.get("max_samples", DEFAULT_MAX_SAMPLES))
 
 
-class EmulatorModules:
-    """Grown modules on the numpy golden model (``emulator.grow`` + ``SignalState``)."""
+class EmulatorBackend(DeviceBackend):
+    """The default CoDi back end: the golden model as a device (``host.device.emulator``)."""
 
-    def __init__(self, config, segments):
-        g = grow(config, segments)
-        self.ticks = g.ticks
-        self.stable = g.stable
-        self._state = SignalState(config, g.phenotype, segments)
-
-    @property
-    def n_modules(self):
-        return self._state.n_modules
-
-    def burst(self, drives, steps):
-        return self._state.burst(drives, steps)
-
-    def select(self, keep):
-        new = object.__new__(EmulatorModules)
-        new.ticks, new.stable = self.ticks[keep], self.stable[keep]
-        new._state = self._state.select(keep)
-        return new
-
-
-class EmulatorBackend:
-    """The default CoDi back end: the emulator's golden model."""
-
-    name = "emulator"
-
-    def grow(self, config, segments):
-        return EmulatorModules(config, segments)
+    def __init__(self):
+        super().__init__("emulator")
 
 
 @dataclass
@@ -219,29 +195,34 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
         crashed[idx] = robots.crashed[mask]
         final[idx] = robots.poses[mask]
 
-    for _ in range(params.max_samples):
-        values = robots.sense()
-        drives, scaled = iface.drives(values)
-        sums = modules.burst(drives, steps)
-        motors = iface.motor_commands(sums)
-        robots.move(motors[:, 0], motors[:, 1])
-        progress.update(robots.x, robots.y)
-        samples[active] += 1
-        if rec is not None:
-            where = np.flatnonzero(active == rec.robot)
-            if where.size:
-                rec.add(int(where[0]), values, scaled, sums, motors, robots, progress.fitness)
-        done = robots.crashed | progress.lap
-        if done.any():
-            retire(done)
-            keep = ~done
-            active = active[keep]
-            if active.size == 0:
-                break
-            robots = robots.select(keep)
-            modules = modules.select(keep)
-            progress = progress.select(keep)
-    if active.size:
-        retire(np.ones(active.size, bool))
+    try:
+        for _ in range(params.max_samples):
+            values = robots.sense()
+            drives, scaled = iface.drives(values)
+            sums = modules.burst(drives, steps)
+            motors = iface.motor_commands(sums)
+            robots.move(motors[:, 0], motors[:, 1])
+            progress.update(robots.x, robots.y)
+            samples[active] += 1
+            if rec is not None:
+                where = np.flatnonzero(active == rec.robot)
+                if where.size:
+                    rec.add(int(where[0]), values, scaled, sums, motors, robots, progress.fitness)
+            done = robots.crashed | progress.lap
+            if done.any():
+                retire(done)
+                keep = ~done
+                active = active[keep]
+                if active.size == 0:
+                    break
+                robots = robots.select(keep)
+                modules = modules.select(keep)
+                progress = progress.select(keep)
+        if active.size:
+            retire(np.ones(active.size, bool))
+    finally:
+        close = getattr(modules, "close", None)       # hardware back ends release their machines
+        if close is not None:
+            close()
     trace = rec.trace(params.interface.sensors) if rec else None
     return EpisodeResult(fitness, lap, crashed, samples, final, ticks, stable, trace)

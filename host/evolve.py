@@ -19,7 +19,7 @@ import numpy as np
 
 from emulator import Chromosome, grow
 from emulator.errors import CbmError, ConfigError
-from .devices import get_backend
+from .device import get_backend
 from .episode import EpisodeParams, evaluate
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
@@ -82,12 +82,13 @@ def robot_seed(seed, generation, index):
     return np.random.SeedSequence([int(seed), int(generation), int(index)])
 
 
-def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices, device="emulator"):
+def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices, device="emulator",
+                   lanes=None):
     """Evaluate some individuals of a generation (runs in a worker process or on Dask)."""
     world = World.from_dict(world_dict, "world")
     params = EpisodeParams.from_dict(episode_dict)
     seeds = [robot_seed(seed, generation, i) for i in indices]
-    res = evaluate(np.asarray(segments), world, seeds, params, backend=get_backend(device))
+    res = evaluate(np.asarray(segments), world, seeds, params, backend=get_backend(device, lanes))
     return {"fitness": res.fitness, "lap": res.lap, "crashed": res.crashed, "samples": res.samples,
             "growth_ticks": res.growth_ticks}
 
@@ -156,13 +157,13 @@ def make_evaluator(workers=1, dask=None):
 
 
 def evaluate_population(config: EvolutionConfig, population, generation, evaluator, device="emulator",
-                        on_chunk=None):
+                        on_chunk=None, lanes=None):
     """Evaluate a whole generation, split in chunks over the evaluator's workers."""
     P = population.shape[0]
     n_chunks = min(P, max(1, evaluator.n_workers))
     bounds = np.linspace(0, P, n_chunks + 1).round().astype(int)
     world_d, episode_d = config.world.to_dict(), config.episode.to_dict()
-    jobs = [(population[a:b], world_d, episode_d, config.seed, generation, list(range(a, b)), device)
+    jobs = [(population[a:b], world_d, episode_d, config.seed, generation, list(range(a, b)), device, lanes)
             for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
     out = {}
     done = 0
@@ -185,7 +186,7 @@ def _stats_row(generation, res, neurons):
 
 
 def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=1, dask=None,
-                  device="emulator", progress=True, stop_after=None):
+                  device="emulator", progress=True, stop_after=None, lanes=None):
     """Run (or resume) an experiment in ``folder``; returns the list of stats rows.
 
     ``stop_after`` ends the call after that many generations have been evaluated (for
@@ -201,7 +202,10 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     doc = config.to_dict()
     digest = config_digest(doc)
     shape = (config.ga.population, cfg.n_cells)
-    get_backend(device)                      # refuse an unknown device before any work
+    get_backend(device, lanes)               # refuse an unknown device before any work
+    if device != "emulator":
+        from hdl.protocol import check_lanes
+        check_lanes(cfg, lanes if lanes is not None else 1)
     if resume:
         generation, population = rf.load_checkpoint(digest, shape)
         rf.truncate_stats(generation)
@@ -222,7 +226,8 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
             t0 = time.monotonic()
             base = generation * P
             res = evaluate_population(config, population, generation, evaluator, device,
-                                      on_chunk=lambda n: bar.update(base + n, f"gen {generation}"))
+                                      on_chunk=lambda n: bar.update(base + n, f"gen {generation}"),
+                                      lanes=lanes)
             neurons = grow(cfg, population).phenotype.counts()["neurons"]
             row = _stats_row(generation, res, neurons)
             b = row["best_index"]
@@ -242,7 +247,7 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     finally:
         evaluator.close()
         bar.close()
-    finish(rf, config, device)
+    finish(rf, config, device, lanes)
     return rf.read_stats()
 
 
@@ -255,7 +260,7 @@ def best_overall(rf: RunFolder):
     return best, Chromosome.load(rf.best_path(best["generation"]))
 
 
-def finish(rf: RunFolder, config: EvolutionConfig, device="emulator"):
+def finish(rf: RunFolder, config: EvolutionConfig, device="emulator", lanes=None):
     """The end-of-run files: fitness.png, best.json and the best individual's replay."""
     from .plots import plot_fitness
     from .replay import replay
@@ -265,4 +270,4 @@ def finish(rf: RunFolder, config: EvolutionConfig, device="emulator"):
     g, k = row["generation"], row["best_index"]
     chrom.save(rf.file("best.json"), info={"generation": g, "index": k, "fitness": row["best"]})
     replay(chrom.segments, config.world, robot_seed(config.seed, g, k), config.episode, rf.path,
-           backend=get_backend(device), extra={"generation": g, "index": k})
+           backend=get_backend(device, lanes), extra={"generation": g, "index": k})

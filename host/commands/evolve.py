@@ -11,7 +11,7 @@ import os
 from emulator.errors import ConfigError
 from emulator.presets import preset_names
 from host.brain_interface import InterfaceParams
-from host.devices import DEVICES
+from host.device import DEVICES
 from host.episode import EpisodeParams
 from host.evolve import EvolutionConfig, run_evolution
 from host.ga import GAParams
@@ -57,7 +57,10 @@ def configure(p):
     r.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: the number of CPUs)")
     r.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler instead")
-    r.add_argument("--device", default="emulator", help=f"CoDi back end: {', '.join(DEVICES)}")
+    r.add_argument("--device", default="emulator",
+                   help=f"where the CoDi machine runs: {', '.join(DEVICES)} (same results; default emulator)")
+    r.add_argument("--lanes", type=int, default=None,
+                   help="cell-rule lanes of the sim/verilator machine (default 4, 2 or 1, whichever divides X)")
     r.add_argument("--no-progress", action="store_true", help="no progress display")
 
 
@@ -115,7 +118,7 @@ def main(args):
         config = build_config(args)
         folder = args.out or os.path.join("runs", f"seed-{config.seed}")
     rows = run_evolution(folder, config, resume=bool(args.resume), workers=workers, dask=args.dask,
-                         device=args.device, progress=not args.no_progress)
+                         device=args.device, progress=not args.no_progress, lanes=args.lanes)
     first = next((r["generation"] for r in rows if r["laps"] > 0), None)
     last = rows[-1]
     print(f"run folder {folder}: {len(rows)} generations, best fitness {last['best']:.3f} "

@@ -13,6 +13,7 @@ import os
 from emulator import Chromosome
 from emulator.errors import CbmError, ConfigError, FileFormatError
 from host.brain_interface import BrainInterface
+from host.device import get_backend
 from host.episode import EpisodeParams
 from host.replay import replay
 from host.world import DEFAULT_WORLD, load_world
@@ -27,6 +28,11 @@ def configure(p):
                    help="maximum number of sensor samples (default: the parameters' max_samples)")
     p.add_argument("--out", default="replay", help="output folder (default ./replay)")
     p.add_argument("--no-noise", action="store_true", help="switch sensor and motor noise off")
+    p.add_argument("--device", default="emulator",
+                   help="where the CoDi machine runs: emulator, sim (Amaranth simulation of the "
+                        "gateware) or verilator (the generated Verilog); same results")
+    p.add_argument("--lanes", type=int, default=None,
+                   help="cell-rule lanes of the sim/verilator machine (default 4, 2 or 1, whichever divides X)")
     p.add_argument("--params", default=None,
                    help="episode parameters JSON (interface, robot, max_samples), e.g. from an "
                         "evolution run; default: the documented defaults")
@@ -62,11 +68,16 @@ def main(args):
         raise CbmError(f"--out {args.out} exists and is not a folder")
     os.makedirs(args.out, exist_ok=True)
 
-    res = replay(segments, world, args.seed, params, args.out,
-                 extra={"chromosome": os.path.abspath(args.chromosome)})
+    backend = get_backend(args.device, args.lanes)
+    if args.lanes is not None:
+        from hdl.protocol import check_lanes
+        check_lanes(BrainInterface(params.interface).config, args.lanes)
+    res = replay(segments, world, args.seed, params, args.out, backend=backend,
+                 extra={"chromosome": os.path.abspath(args.chromosome), "device": args.device})
     fit, lap, crashed, n = float(res.fitness[0]), bool(res.lap[0]), bool(res.crashed[0]), int(res.samples[0])
     end = "lap completed" if lap else "crashed" if crashed else "sample limit reached"
-    print(f"world {world.name}, seed {args.seed}{', no noise' if args.no_noise else ''}: "
+    print(f"world {world.name}, seed {args.seed}, device {args.device}"
+          f"{', no noise' if args.no_noise else ''}: "
           f"fitness {fit:.4f}, {end} after {n} samples "
           f"(growth {int(res.growth_ticks[0])} ticks)")
     print(f"wrote {os.path.join(args.out, 'trajectory.png')}, "

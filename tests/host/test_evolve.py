@@ -184,3 +184,10 @@ def test_unwritable_output_folder(tmp_path, capsys):
 def test_resume_of_a_missing_folder(tmp_path, capsys):
     assert cbm(["evolve", "--resume", str(tmp_path / "nope"), "--no-progress"]) == 2
     assert "is not a run folder" in _err(capsys)
+
+
+def test_evolution_on_the_verilated_machine_equals_the_emulator_run(tmp_path, reference_run):
+    out = tmp_path / "verilator"
+    assert cbm(["evolve", *SMALL, "--out", str(out), "--device", "verilator", "--workers", "1",
+                "--no-progress"]) == 0
+    assert_same_run(reference_run, out)

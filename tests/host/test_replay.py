@@ -109,3 +109,26 @@ def test_out_must_be_a_folder(chromosome, tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
     _one_line_error(*run([chromosome, "--out", str(f)], capsys), "--out", "not a folder")
+
+
+def test_replay_on_the_verilated_machine_gives_the_same_trace(tmp_path):
+    cfg = BrainInterface().config
+    path = tmp_path / "c.json"
+    Chromosome(random_chromosomes(cfg, 1, np.random.default_rng(4), seed_probability=0.1)[0],
+               cfg.size, cfg.preset.name).save(path)
+    traces = {}
+    for dev in ("emulator", "verilator"):
+        out = tmp_path / dev
+        assert main(["replay", str(path), "--samples", "150", "--device", dev, "--out", str(out)]) == 0
+        traces[dev] = json.loads((out / "trace.json").read_text())
+    assert traces["emulator"]["trace"] == traces["verilator"]["trace"]
+    assert traces["emulator"]["result"] == traces["verilator"]["result"]
+
+
+def test_replay_refuses_an_unknown_device(tmp_path, capsys):
+    cfg = BrainInterface().config
+    path = tmp_path / "c.json"
+    Chromosome(random_chromosomes(cfg, 1, 0)[0], cfg.size, cfg.preset.name).save(path)
+    assert main(["replay", str(path), "--device", "fpga", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["cbm replay: error: unknown device 'fpga'; devices: emulator, sim, verilator"]

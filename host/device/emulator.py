@@ -1,0 +1,87 @@
+"""The golden model as a device: batched, fast, with the machine's protocol semantics.
+
+Commands behave as on the gateware: the phenotype starts blank, GROW always starts from
+the loaded genotype's seed state, SIGNAL continues from the current state, READ_OUTPUTS
+gives the last burst's sums (zero before any burst), WRITE_PHENOTYPE replaces the state.
+STATUS's cycle counter advances by the timing model's cycles for every command, so it
+reads what the hardware's counter would (with the host streaming at full rate).
+"""
+
+import numpy as np
+
+from emulator.growth import grow
+from emulator.phenotype import Phenotype
+from emulator.signaling import SignalState
+from .base import Device, DeviceStatus
+
+__all__ = ["EmulatorDevice"]
+
+
+class EmulatorDevice(Device):
+    name = "emulator"
+
+    def __init__(self, config, n_modules, lanes=None):
+        super().__init__(config, n_modules, lanes)
+        B, N = self.n_modules, config.n_cells
+        self._segments = np.zeros((B, N), np.uint16)
+        self._grown = np.zeros(B, bool)
+        self._ticks = np.zeros(B, np.int64)
+        self._stable = np.zeros(B, bool)
+        self._outputs = np.zeros((B, config.n_channels), np.int64)
+        self._cycles = np.zeros(B, np.int64)
+        self._state = self._fresh_state(Phenotype(*(np.zeros((B, N), t) for t in
+                                                    (np.uint8, np.uint8, np.int8, np.int8))))
+
+    def _fresh_state(self, phenotype):
+        return SignalState(self.config, phenotype, self._segments)
+
+    def load_genotype(self, segments):
+        self._segments = Device._segments(self, segments).copy()
+        self._grown[:] = False
+        self._cycles += self.timing.load_genotype()
+
+    def grow(self):
+        res = grow(self.config, self._segments)
+        self._ticks, self._stable = res.ticks.copy(), res.stable.copy()
+        self._grown[:] = True
+        self._state = self._fresh_state(res.phenotype)
+        self._cycles += np.array([self.timing.grow(int(t)) for t in self._ticks], np.int64)
+        return self._ticks.copy(), self._stable.copy()
+
+    def signal(self, drives, steps):
+        steps = self._steps(steps)
+        self._outputs = self._state.burst(drives, steps)        # validates the drives
+        self._cycles += self.timing.signal(steps)
+
+    def read_outputs(self):
+        self._cycles += self.timing.read_outputs()
+        return self._outputs.copy()
+
+    def read_phenotype(self):
+        self._cycles += self.timing.read_phenotype()
+        return self._state.phenotype().words(self.config.preset.acc_bits)
+
+    def write_phenotype(self, words):
+        from hdl.protocol import Protocol
+        w = np.asarray(words)
+        proto = Protocol(self.config, self.lanes)
+        for row in np.atleast_2d(w):
+            proto.write_phenotype(row)                     # the machine's own checks
+        self._state = self._fresh_state(Phenotype.from_words(np.atleast_2d(w), self.config.preset.acc_bits))
+        self._cycles += self.timing.write_phenotype()
+
+    def status(self):
+        st = DeviceStatus(self._ticks.copy(), self._stable & self._grown, self._grown.copy(),
+                          self._cycles.copy())
+        self._cycles += self.timing.status()
+        return st
+
+    def select(self, keep):
+        idx = np.arange(self.n_modules)[keep]
+        new = object.__new__(EmulatorDevice)
+        new.__dict__.update(self.__dict__)
+        new.n_modules = idx.size
+        for k in ("_segments", "_grown", "_ticks", "_stable", "_outputs", "_cycles"):
+            setattr(new, k, getattr(self, k)[idx].copy())
+        new._state = self._state.select(idx)
+        return new

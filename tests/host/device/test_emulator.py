@@ -1,0 +1,52 @@
+"""The golden model as a device keeps the machine's protocol semantics."""
+
+import numpy as np
+import pytest
+
+from emulator.errors import InputError, ConfigError
+from host.device import open_device, get_backend
+from host.device.emulator import EmulatorDevice
+from protocol_checks import check_device_against_golden
+
+
+def test_emulator_device_matches_the_golden_model(small_config, small_population):
+    dev = open_device("emulator", small_config, 3)
+    assert isinstance(dev, EmulatorDevice)
+    check_device_against_golden(dev, small_config, small_population)
+
+
+def test_cycle_counter_follows_the_timing_model(small_config, small_population):
+    dev = open_device("emulator", small_config, 3, lanes=2)
+    t = dev.timing
+    dev.load_genotype(small_population)
+    ticks, _ = dev.grow()
+    dev.signal(np.zeros((3, small_config.n_inputs), int), 5)
+    s = dev.status()
+    assert list(s.cycles) == [t.load_genotype() + t.grow(int(k)) + t.signal(5) for k in ticks]
+
+
+def test_fresh_device_is_blank_and_silent(small_config):
+    dev = open_device("emulator", small_config, 2)
+    assert not dev.read_phenotype().any()
+    dev.signal(np.ones((2, small_config.n_inputs), int), 4)
+    assert not dev.read_outputs().any()
+    assert not dev.status().grown.any()
+
+
+def test_bad_calls_are_named(small_config, small_population):
+    dev = open_device("emulator", small_config, 3)
+    with pytest.raises(InputError, match=r"one chromosome per module \(3\)"):
+        dev.load_genotype(small_population[:2])
+    with pytest.raises(InputError, match="drives must lie in 0..drive_max"):
+        dev.signal(np.full((3, small_config.n_inputs), 99), 1)
+    with pytest.raises(InputError, match="burst steps must be an integer"):
+        dev.signal(np.zeros((3, small_config.n_inputs), int), -1)
+    with pytest.raises(ConfigError, match="lanes \\(3\\) must divide the box's X size \\(4\\)"):
+        open_device("emulator", small_config, 1, lanes=3)
+
+
+def test_unknown_device_is_refused(small_config):
+    with pytest.raises(ConfigError, match="unknown device 'fpga'; devices: emulator, sim, verilator"):
+        open_device("fpga", small_config, 1)
+    with pytest.raises(ConfigError, match="unknown device 'fpga'"):
+        get_backend("fpga")
