@@ -283,20 +283,26 @@ def _read_hex(path, count, width_bits, what):
     return vals.astype(np.uint16)
 
 
-def load_case(folder) -> VectorCase:
-    """Read one case folder; every problem raises ``FileFormatError`` naming the file."""
-    path = os.path.join(folder, "case.json")
+def _read_meta(path, what):
+    """A vector JSON file (case or index) with the right format and version."""
     if not os.path.exists(path):
-        raise FileFormatError(f"{path}: vector case file is missing")
+        raise FileFormatError(f"{path}: vector {what} is missing")
     try:
         with open(path) as f:
             meta = json.load(f)
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         raise FileFormatError(f"{path}: not a JSON file ({e})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise FileFormatError(f"{path}: not a vector case (format is not {FORMAT!r})")
+        raise FileFormatError(f"{path}: not a vector {what} (format is not {FORMAT!r})")
     if meta.get("version") != FORMAT_VERSION:
         raise FileFormatError(f"{path}: unsupported vector format version {meta.get('version')!r}")
+    return meta
+
+
+def load_case(folder) -> VectorCase:
+    """Read one case folder; every problem raises ``FileFormatError`` naming the file."""
+    path = os.path.join(folder, "case.json")
+    meta = _read_meta(path, "case")
     try:
         cfg = MachineConfig.from_dict(meta["config"])
         g, s = meta["growth"], meta["signal"]
@@ -325,17 +331,9 @@ def load_case(folder) -> VectorCase:
 def load_vectors(folder):
     """All cases listed in ``folder/index.json``."""
     path = os.path.join(folder, "index.json")
-    if not os.path.exists(path):
-        raise FileFormatError(f"{path}: vector index is missing")
-    try:
-        with open(path) as f:
-            index = json.load(f)
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise FileFormatError(f"{path}: not a JSON file ({e})") from None
-    if not isinstance(index, dict) or index.get("format") != FORMAT or not isinstance(index.get("cases"), list):
-        raise FileFormatError(f"{path}: not a vector index (format is not {FORMAT!r})")
-    if index.get("version") != FORMAT_VERSION:
-        raise FileFormatError(f"{path}: unsupported vector format version {index.get('version')!r}")
+    index = _read_meta(path, "index")
+    if not isinstance(index.get("cases"), list):
+        raise FileFormatError(f"{path}: not a vector index (no list of cases)")
     return [load_case(os.path.join(folder, name)) for name in index["cases"]]
 
 
