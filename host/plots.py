@@ -12,7 +12,7 @@ from matplotlib.patches import Circle, Polygon      # noqa: E402
 
 from .world import ROBOT_RADIUS_MM                  # noqa: E402
 
-__all__ = ["plot_trajectory", "plot_activations", "plot_fitness"]
+__all__ = ["plot_trajectory", "plot_activations", "plot_fitness", "plot_module"]
 
 
 def _draw_world(ax, world):
@@ -103,5 +103,51 @@ def plot_fitness(rows, path, title=None):
         ax.set_title(title)
     ax.legend(loc="upper left")
     fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+_TYPE_COLOURS = ("white", "tab:red", "tab:blue", "tab:green")     # blank, neuron, axon, dendrite
+
+
+def plot_module(phenotype, size, path, title=None, b=0):
+    """A grown module as z slices (bottom first), each cell coloured by type.
+
+    Neurons are red, axons blue, dendrites green, blank cells white; a neuron's gate (its
+    axon direction) is drawn as a short line when it lies in the slice's plane.
+    """
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+    X, Y, Z = size
+    typ = np.asarray(phenotype.type[b]).reshape(Z, Y, X)
+    gate = np.asarray(phenotype.gate[b]).reshape(Z, Y, X)
+    cols = Z if Z <= 4 else 4 if Z <= 8 else 6
+    rows = -(-Z // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.4 * cols, 2.5 * rows + 0.8), squeeze=False)
+    cmap = ListedColormap(_TYPE_COLOURS)
+    step = {0: (1, 0), 1: (-1, 0), 2: (0, 1), 3: (0, -1)}
+    for z in range(rows * cols):
+        ax = axes[z // cols][z % cols]
+        ax.set_xticks([])
+        ax.set_yticks([])
+        if z >= Z:
+            ax.axis("off")
+            continue
+        ax.imshow(typ[z], cmap=cmap, vmin=0, vmax=3, origin="lower", interpolation="nearest")
+        for y, x in zip(*np.nonzero(typ[z] == 1)):
+            g = int(gate[z, y, x])
+            if g in step:
+                dx, dy = step[g]
+                ax.plot([x, x + 0.45 * dx], [y, y + 0.45 * dy], color="black", lw=1.2)
+            else:
+                ax.plot(x, y, marker="^" if g == 4 else "v", color="black", ms=3)
+        ax.set_title(f"z = {z}", fontsize=8)
+    counts = [int((typ == k).sum()) for k in range(4)]
+    fig.legend(handles=[Patch(facecolor=c, edgecolor="0.5", label=f"{n} ({k})") for c, n, k in
+                        zip(_TYPE_COLOURS[1:], ("neuron", "axon", "dendrite"), counts[1:])],
+               loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.suptitle(title or f"{X}x{Y}x{Z} module (x right, y up; gate lines show axon direction)", fontsize=9)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -1,5 +1,8 @@
 """Replay one robot and write its figures and trace: used by ``cbm replay`` and at the end
-of ``cbm evolve`` (for the best individual, with the seed that scored it)."""
+of ``cbm evolve`` (for the best individual, with the seed that scored it).
+
+Writes ``trajectory.png``, ``activations.png``, ``module.png`` (the grown module, drawn
+from the golden model, which every device matches) and ``trace.json``."""
 
 import json
 import os
@@ -7,7 +10,8 @@ import os
 import numpy as np
 
 from .episode import EpisodeParams, evaluate
-from .plots import plot_activations, plot_trajectory
+from .brain_interface import BrainInterface
+from .plots import plot_activations, plot_module, plot_trajectory
 
 __all__ = ["replay", "TRACE_FORMAT", "TRACE_VERSION"]
 
@@ -16,7 +20,7 @@ TRACE_VERSION = 1
 
 
 def replay(segments, world, seed, params: EpisodeParams, out_dir, backend=None, extra=None):
-    """Run one robot, write ``trajectory.png``, ``activations.png`` and ``trace.json``.
+    """Run one robot, write ``trajectory.png``, ``activations.png``, ``module.png``, ``trace.json``.
 
     ``seed`` is an int or a ``numpy.random.SeedSequence``; returns the ``EpisodeResult``.
     """
@@ -26,6 +30,12 @@ def replay(segments, world, seed, params: EpisodeParams, out_dir, backend=None, 
     fit, lap, crashed = float(res.fitness[0]), bool(res.lap[0]), bool(res.crashed[0])
     plot_trajectory(world, tr, os.path.join(out_dir, "trajectory.png"), lap, crashed, fit)
     plot_activations(tr, os.path.join(out_dir, "activations.png"))
+    from emulator.growth import grow
+    cfg = BrainInterface(params.interface).config
+    g = grow(cfg, np.asarray(segments)[None])
+    plot_module(g.phenotype, cfg.size, os.path.join(out_dir, "module.png"),
+                title=f"the robot's module: {int(g.phenotype.counts()['neurons'][0])} neurons, "
+                      f"grown in {int(g.ticks[0])} ticks")
     seed_doc = seed if isinstance(seed, int) else list(getattr(seed, "entropy", []) or []) + \
         list(getattr(seed, "spawn_key", ()))
     doc = {"format": TRACE_FORMAT, "version": TRACE_VERSION, "world": world.to_dict(),

@@ -11,6 +11,7 @@ def configure(p):
     p.add_argument("--size", default="8x8x8", help="box size XxYxZ (default 8x8x8)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--steps", type=int, default=32, help="signaling steps to run")
+    p.add_argument("--png", metavar="FILE", help="also draw the grown module (z slices) into FILE")
 
 
 def main(args):
@@ -27,7 +28,11 @@ def main(args):
           f"{counts['dendrites']} dendrites, {counts['blank']} blank")
     st = SignalState(cfg, res.phenotype, segs)
     activity = st.burst(np.ones((1, cfg.n_inputs), np.int64), args.steps)
-    fired = int((st.phenotype().type == 1).sum())
     print(f"signaling: {args.steps} steps with every neuron driven by 1: total activity "
-          f"{int(activity[0, 0])} over {fired} neurons")
+          f"{int(activity[0, 0])} over {counts['neurons']} neurons")
+    if args.png:
+        from host.plots import plot_module
+        plot_module(res.phenotype, cfg.size, args.png,
+                    title=f"{X}x{Y}x{Z} {cfg.preset.name}, seed {args.seed}: grown in {int(res.ticks[0])} ticks")
+        print(f"wrote {args.png}")
     return 0

@@ -80,6 +80,6 @@ def main(args):
           f"{', no noise' if args.no_noise else ''}: "
           f"fitness {fit:.4f}, {end} after {n} samples "
           f"(growth {int(res.growth_ticks[0])} ticks)")
-    print(f"wrote {os.path.join(args.out, 'trajectory.png')}, "
-          f"{os.path.join(args.out, 'activations.png')}, {os.path.join(args.out, 'trace.json')}")
+    print("wrote " + ", ".join(os.path.join(args.out, f) for f in
+                               ("trajectory.png", "activations.png", "module.png", "trace.json")))
     return 0
