@@ -17,12 +17,13 @@ from .machine import machine_config
 __all__ = ["add_machine_options", "config_from_args", "parse_cell", "parse_lanes"]
 
 
-def add_machine_options(p, size_default="8x8x8", preset_default="cho-song"):
+def add_machine_options(p, size_default="8x8x8", preset_default="cho-song",
+                        lanes_help="cells updated per clock; must divide X (default 1)"):
     if size_default is not None:
         p.add_argument("--size", default=size_default, help=f"box size XxYxZ (default {size_default})")
     p.add_argument("--preset", default=preset_default,
                    help=f"rule preset: cho-song or codi-1bit (default {preset_default or 'the chromosome file'})")
-    p.add_argument("--lanes", default="1", help="cells updated per clock; must divide X (default 1)")
+    p.add_argument("--lanes", default="1", help=lanes_help)
     p.add_argument("--max-growth-ticks", default="256", help="growth tick limit (default 256)")
     p.add_argument("--drive-max", default="15", help="largest input drive (default 15)")
     p.add_argument("--input", action="append", default=None, metavar="X,Y,Z",
