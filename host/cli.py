@@ -57,6 +57,10 @@ def main(argv=None):
     except CbmError as e:
         print(f"cbm {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:                  # output piped into head & co.: stop quietly
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as e:
         where = e.filename or ""
         what = e.strerror or str(e)

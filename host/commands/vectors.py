@@ -1,25 +1,63 @@
-"""Write the golden simulation vectors (the committed ``sim_vectors/`` set) into a folder."""
+"""Write the golden simulation vectors, or replay them on a simulator.
+
+    cbm vectors --out DIR                          # write the set (= the committed sim_vectors/)
+    cbm vectors --replay verilator [--lanes L]     # replay sim_vectors/ (or --out DIR) on a simulator
+    cbm vectors --export DIR [--lanes L]           # word streams + test bench for any Verilog simulator
+"""
 
 import os
 
 from emulator.errors import CbmError
-from emulator.vectors import write_vectors, load_vectors, check_case
+from emulator.vectors import write_vectors, load_vectors
 
 
 def configure(p):
-    p.add_argument("--out", required=True, metavar="DIR", help="folder to write the vector set into")
-    p.add_argument("--check", action="store_true",
-                   help="instead of writing, replay the set in DIR on the emulator and report")
+    p.add_argument("--out", metavar="DIR", help="folder to write the vector set into (or to replay/export)")
+    p.add_argument("--replay", metavar="SIMULATOR",
+                   help="replay the set in --out (default sim_vectors) on: emulator, sim, verilator, icarus")
+    p.add_argument("--check", action="store_true", help="the same as --replay emulator")
+    p.add_argument("--export", metavar="DIR",
+                   help="write, per case, the host-protocol word streams (cmd.hex, expect.hex), the "
+                        "machine's Verilog and the self-checking test bench replay_tb.v into DIR/<case>")
+    p.add_argument("--lanes", type=int, default=1, help="lanes of the hardware replayed (default 1)")
+
+
+def _cases(args):
+    folder = args.out or "sim_vectors"
+    return load_vectors(folder)
+
+
+def _lanes(case, lanes):
+    """The requested lanes, or 1 for a case whose X they do not divide."""
+    if lanes < 1:
+        raise CbmError(f"--lanes must be a positive integer, not {lanes}")
+    return lanes if case.config.size[0] % lanes == 0 else 1
 
 
 def main(args):
-    if args.check:
+    replay = "emulator" if args.check else args.replay
+    if replay:
+        from host.vector_replay import SIMULATORS, replay_case
+        if replay not in SIMULATORS:
+            raise CbmError(f"unknown simulator {replay!r}; simulators: {', '.join(SIMULATORS)}")
         failed = 0
-        for case in load_vectors(args.out):
-            problems = check_case(case)
-            print(f"{case.name}: {'ok' if not problems else 'FAIL: ' + problems[0]}")
+        for case in _cases(args):
+            lanes = _lanes(case, args.lanes) if replay != "emulator" else 1
+            problems = replay_case(case, replay, lanes)
+            note = f" ({lanes} lane{'s' if lanes > 1 else ''})" if replay != "emulator" else ""
+            print(f"{case.name}{note}: {'ok' if not problems else 'FAIL: ' + problems[0]}")
             failed += bool(problems)
         return 1 if failed else 0
+    if args.export:
+        from hdl.replay import write_streams
+        for case in _cases(args):
+            n_cmd, n_rsp = write_streams(case, os.path.join(args.export, case.name), _lanes(case, args.lanes))
+            print(f"{case.name}: {n_cmd} command words, {n_rsp} response words "
+                  f"(iverilog -g2005 -s cbm_replay_tb -Pcbm_replay_tb.N_CMD={n_cmd} "
+                  f"-Pcbm_replay_tb.N_RSP={n_rsp} replay_tb.v cbm_machine.v)")
+        return 0
+    if not args.out:
+        raise CbmError("give --out DIR to write the vectors, or --replay SIMULATOR / --export DIR")
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise CbmError(f"--out {args.out} exists and is not a folder")
     names = write_vectors(args.out)

@@ -29,21 +29,8 @@ def test_library_is_cached(small_config):
 
 
 def replay_case(case, lanes):
-    dev = open_device("verilator", case.config, 1, lanes=lanes)
-    try:
-        dev.load_genotype(case.segments[None])
-        ticks, stable = dev.grow()
-        assert (int(ticks[0]), bool(stable[0])) == (case.ticks, case.stable), case.name
-        assert np.array_equal(dev.read_phenotype()[0], case.growth_words[-1]), case.name
-        step = 0
-        for k, b in enumerate(case.bursts):
-            dev.signal(np.array([b.drives]), b.steps)
-            assert dev.read_outputs()[0].tolist() == b.channels, f"{case.name} burst {k}"
-            step += b.steps
-            assert np.array_equal(dev.read_phenotype()[0], case.signal_words[step - 1]), \
-                f"{case.name} after step {step}"
-    finally:
-        dev.close()
+    from host.vector_replay import replay_case as replay
+    assert replay(case, "verilator", lanes) == [], case.name
 
 
 @pytest.mark.slow
