@@ -21,8 +21,9 @@ from host.world import DEFAULT_WORLD, load_world
 
 def configure(p):
     p.add_argument("chromosome", help="chromosome file (.json or .npz)")
-    p.add_argument("--world", default=DEFAULT_WORLD,
-                   help=f"packaged world name or world .json file (default {DEFAULT_WORLD})")
+    p.add_argument("--world", default=None,
+                   help=f"packaged world name or world .json file (default {DEFAULT_WORLD}, or the "
+                        f"run's world with --params RUN/config.json)")
     p.add_argument("--seed", type=int, default=0, help="the robot's noise seed (default 0)")
     p.add_argument("--samples", type=int, default=None,
                    help="maximum number of sensor samples (default: the parameters' max_samples)")
@@ -34,13 +35,15 @@ def configure(p):
     p.add_argument("--lanes", type=int, default=None,
                    help="cell-rule lanes of the sim/verilator machine (default 4, 2 or 1, whichever divides X)")
     p.add_argument("--params", default=None,
-                   help="episode parameters JSON (interface, robot, max_samples), e.g. from an "
-                        "evolution run; default: the documented defaults")
+                   help="episode parameters JSON (interface, robot, max_samples), or an evolution "
+                        "run's config.json (its episode parameters and world); default: the "
+                        "documented defaults")
 
 
 def _load_params(path):
+    """``(EpisodeParams, world dict or None)`` from a parameters file or a run's config.json."""
     if path is None:
-        return EpisodeParams()
+        return EpisodeParams(), None
     if not os.path.exists(path):
         raise FileFormatError(f"parameters file {path} does not exist")
     try:
@@ -48,20 +51,27 @@ def _load_params(path):
             d = json.load(f)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise FileFormatError(f"{path}: not a JSON parameters file ({e})") from None
+    world = None
+    if isinstance(d, dict) and d.get("format") == "cbm-evolution":
+        d, world = d.get("episode", {}), d.get("world")
     try:
-        return EpisodeParams.from_dict(d)
+        return EpisodeParams.from_dict(d), world
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
 
 
 def main(args):
-    params = _load_params(args.params)
+    params, run_world = _load_params(args.params)
     if args.samples is not None:
         params = dataclasses.replace(params, max_samples=args.samples)
     if args.no_noise:
         params = dataclasses.replace(
             params, robot=dataclasses.replace(params.robot, sensor_noise=False, motor_noise=False))
-    world = load_world(args.world)
+    if args.world is None and run_world is not None:
+        from host.world import World
+        world = World.from_dict(run_world, f"{args.params} world")
+    else:
+        world = load_world(args.world or DEFAULT_WORLD)
     chrom = Chromosome.load(args.chromosome)
     segments = chrom.check_config(BrainInterface(params.interface).config)
     if os.path.exists(args.out) and not os.path.isdir(args.out):

@@ -132,3 +132,19 @@ def test_replay_refuses_an_unknown_device(tmp_path, capsys):
     assert main(["replay", str(path), "--device", "fpga", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["cbm replay: error: unknown device 'fpga'; devices: emulator, sim, verilator"]
+
+
+def test_replay_takes_an_evolution_run_configuration(tmp_path):
+    from host.evolve import EvolutionConfig
+    from host.episode import EpisodeParams
+    from host.brain_interface import InterfaceParams
+    cfg = EvolutionConfig(EpisodeParams(InterfaceParams(burst_steps=5), max_samples=30), world="octagon")
+    (tmp_path / "config.json").write_text(json.dumps(cfg.to_dict()))
+    bi = BrainInterface(InterfaceParams(burst_steps=5))
+    path = tmp_path / "c.json"
+    Chromosome(random_chromosomes(bi.config, 1, 0)[0], bi.config.size, "cho-song").save(path)
+    out = tmp_path / "o"
+    assert main(["replay", str(path), "--params", str(tmp_path / "config.json"), "--out", str(out)]) == 0
+    doc = json.loads((out / "trace.json").read_text())
+    assert doc["world"]["name"] == "octagon"
+    assert doc["params"]["interface"]["burst_steps"] == 5 and doc["result"]["samples"] <= 30
