@@ -69,8 +69,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (well under a minute)")
     args = ap.parse_args(argv)
-    repeats = 5 if args.quick else 15
-    steps = 200 if args.quick else 1000
+    repeats = 21 if args.quick else 51
+    steps = 500 if args.quick else 2000
     b = bench("cho-song", "8x8x8", 100, steps, repeats)
     print(f"cho-song 8x8x8 x 100 modules: growth {b['growth_ticks']} ticks in {b['growth_s'] * 1e3:.2f} ms "
           f"= {b['growth_cups']:.3g} cell updates/s; signaling {steps} steps in {b['signal_s'] * 1e3:.1f} ms "
