@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import MachineConfig
 from .errors import ChromosomeError, FileFormatError
-from .presets import Preset, get_preset
+from .presets import get_preset
 
 __all__ = ["GROWTH_MASK", "NS_BIT", "SIGN_SHIFT", "pack_segments", "unpack_segments",
            "random_chromosomes", "validate_segments", "seed_lattice_mask", "Chromosome",

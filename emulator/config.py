@@ -8,7 +8,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .geometry import Box, parse_size
-from .presets import Preset, get_preset
+from .presets import get_preset
 
 __all__ = ["MachineConfig"]
 

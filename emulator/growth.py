@@ -46,7 +46,6 @@ def grow(config: MachineConfig, segments, on_tick=None) -> GrowthResult:
     change).
     """
     segments = validate_segments(segments, config)
-    single = segments.ndim == 1
     seg = np.ascontiguousarray(np.atleast_2d(segments).T)          # (N, B)
     N, B = seg.shape
     preset = config.preset

@@ -6,7 +6,7 @@ the reference, ``emulator.growth``/``emulator.signaling`` as the fast batched mo
 the paper's ``cho-song`` variant and the CBM's ``codi-1bit``.
 """
 
-from dataclasses import dataclass, field, replace, asdict
+from dataclasses import dataclass, replace, asdict
 
 from .errors import ConfigError
 

@@ -24,7 +24,7 @@ from .chromosome import random_chromosomes, pack_segments, validate_segments
 from .config import MachineConfig
 from .errors import CbmError, FileFormatError
 from .growth import grow
-from .phenotype import Phenotype, word_bits
+from .phenotype import word_bits
 from .presets import get_preset
 from .signaling import SignalState
 

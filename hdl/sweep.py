@@ -33,8 +33,8 @@ from amaranth.utils import ceil_log2
 
 from emulator.phenotype import BLANK, NEURON
 
-from .cell import Cell, state_layout, NEIGHBOUR_LAYOUT
-from .window import Window, cell_layout
+from .cell import Cell, state_layout
+from .window import Window
 
 __all__ = ["SweepControl", "Sweep"]
 

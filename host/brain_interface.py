@@ -18,6 +18,7 @@ from emulator import MachineConfig
 from emulator.errors import ConfigError, InputError
 from emulator.geometry import parse_size
 from emulator.presets import get_preset
+from .params import known_fields
 from .sensors import N_SENSORS
 
 __all__ = ["InterfaceParams", "BrainInterface", "FACES", "scale_sensor"]
@@ -114,12 +115,7 @@ class InterfaceParams:
 
     @classmethod
     def from_dict(cls, d):
-        if not isinstance(d, dict):
-            raise ConfigError("interface parameters must be a mapping")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(f"unknown interface parameter {unknown[0]!r}")
+        d = known_fields(cls, d, "interface")
         return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
 
 

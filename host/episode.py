@@ -23,6 +23,7 @@ from emulator.errors import ConfigError, InputError
 from .brain_interface import InterfaceParams, BrainInterface
 from .device import DeviceBackend
 from .fitness import ClockwiseProgress
+from .params import known_fields
 from .robot import RobotParams, RobotBatch
 from .sensors import N_SENSORS
 from .world import load_world
@@ -60,11 +61,7 @@ class EpisodeParams:
 
     @classmethod
     def from_dict(cls, d):
-        if not isinstance(d, dict):
-            raise ConfigError("episode parameters must be a mapping")
-        unknown = sorted(set(d) - {"interface", "robot", "max_samples"})
-        if unknown:
-            raise ConfigError(f"unknown episode parameter {unknown[0]!r}")
+        d = known_fields(cls, d, "episode")
         return cls(InterfaceParams.from_dict(d.get("interface", {})),
                    RobotParams.from_dict(d.get("robot", {})),
                    d.get("max_samples", DEFAULT_MAX_SAMPLES))

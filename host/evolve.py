@@ -8,8 +8,6 @@ pool or a Dask cluster) or interruptions: a resumed run reloads the checkpointed
 and continues with the same seeds.
 """
 
-import math
-import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field

@@ -18,6 +18,7 @@ import numpy as np
 from emulator.chromosome import random_chromosomes
 from emulator.config import MachineConfig
 from emulator.errors import ConfigError
+from .params import known_fields
 
 __all__ = ["GAParams", "next_generation", "initial_population", "generation_rng"]
 
@@ -61,10 +62,7 @@ class GAParams:
 
     @classmethod
     def from_dict(cls, d):
-        try:
-            return cls(**d)
-        except TypeError as e:
-            raise ConfigError(f"invalid GA parameters: {e}") from None
+        return cls(**known_fields(cls, d, "GA"))
 
 
 def generation_rng(seed, generation, stream=0):

@@ -15,12 +15,13 @@ depends only on its own seed and never on the other robots of the batch.
 """
 
 import math
-from dataclasses import dataclass, asdict, fields
+from dataclasses import dataclass, asdict
 
 import numpy as np
 import pymunk
 
 from emulator.errors import ConfigError, InputError
+from .params import known_fields
 from .sensors import IRSensors, NumpyRayCaster, PymunkRayCaster, N_SENSORS, SIDE_RAY_DEG
 from .world import World
 
@@ -80,13 +81,7 @@ class RobotParams:
 
     @classmethod
     def from_dict(cls, d):
-        if not isinstance(d, dict):
-            raise ConfigError("robot parameters must be a mapping")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(f"unknown robot parameter {unknown[0]!r}")
-        return cls(**d)
+        return cls(**known_fields(cls, d, "robot"))
 
 
 def build_space(world: World):

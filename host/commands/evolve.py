@@ -5,7 +5,6 @@ crossover, segment mutation, the default world; 30 generations.  ``--resume DIR`
 continues an interrupted run exactly; results do not depend on ``--workers`` or ``--dask``.
 """
 
-import dataclasses
 import os
 
 from emulator.errors import ConfigError

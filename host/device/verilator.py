@@ -17,7 +17,6 @@ import sys
 import tempfile
 from importlib import resources
 
-from emulator.errors import CbmError
 from .base import DeviceError, default_lanes
 from .protocol_device import ProtocolDevice
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from emulator.errors import FileFormatError
-from emulator.vectors import load_vectors, load_case, check_case, write_vectors
+from emulator.vectors import load_vectors, load_case, check_case
 from host.cli import main as cbm
 
 VECTORS = os.path.join(os.path.dirname(__file__), "..", "..", "sim_vectors")

@@ -2,7 +2,6 @@
 whatever the workers or back end, and clear refusals of bad input."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -101,7 +100,7 @@ def test_results_do_not_depend_on_workers(tmp_path, reference_run):
 
 
 def test_dask_cluster_gives_the_in_process_result(tmp_path, reference_run):
-    distributed = pytest.importorskip("distributed")
+    import distributed
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         out = tmp_path / "dask"

@@ -2,8 +2,6 @@
 
 import shutil
 
-import pytest
-
 from host.cli import main as cbm
 
 
