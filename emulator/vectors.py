@@ -79,13 +79,6 @@ def _face_square(size, face, k):
     return cells
 
 
-def _random_cells(rng, size, n):
-    X, Y, Z = size
-    idx = rng.choice(X * Y * Z, size=min(n, X * Y * Z), replace=False)
-    idx.sort()
-    return [(int(i % X), int(i // X % Y), int(i // (X * Y))) for i in idx]
-
-
 def _lone_neuron(cfg, cell, growth_mask, sign=0):
     N = cfg.n_cells
     growth = np.zeros(N, np.uint16)

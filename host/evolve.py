@@ -201,9 +201,9 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     digest = config_digest(doc)
     shape = (config.ga.population, cfg.n_cells)
     get_backend(device, lanes)               # refuse an unknown device before any work
-    if device != "emulator":
+    if lanes is not None:
         from hdl.protocol import check_lanes
-        check_lanes(cfg, lanes if lanes is not None else 1)
+        check_lanes(cfg, lanes)
     if resume:
         generation, population = rf.load_checkpoint(digest, shape)
         rf.truncate_stats(generation)

@@ -106,8 +106,6 @@ def main(args):
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1, not {workers}")
-    if args.device not in DEVICES:
-        raise ConfigError(f"unknown device {args.device!r}; devices: {', '.join(DEVICES)}")
     if args.resume:
         if args.out:
             raise ConfigError("give either --out (a new run) or --resume (an old one), not both")
