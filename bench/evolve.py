@@ -1,4 +1,6 @@
-"""Evolution speed: evaluations per second, robot samples per second, experiment wall time.
+"""Evolution speed: evaluations per second, robot samples per second (``samples_per_s``: one
+sample = sense, drives, one signaling burst, motors, move, fitness, for one robot), experiment
+wall time.
 
 The fixed workload is generation 0 of the default experiment (100 random chromosomes,
 seed 0, default world and parameters) evaluated in this process; its figures are medians
@@ -20,8 +22,9 @@ import time
 # the repository first: bench/emulator.py would otherwise shadow the ``emulator`` package
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from host.evolve import EvolutionConfig, evaluate_population, run_evolution, SerialEvaluator
-from host.ga import initial_population                           # noqa: E402
+from host.evolution.experiment import (EvolutionConfig, evaluate_population, run_evolution,  # noqa: E402
+                                       SerialEvaluator)
+from host.evolution.ga import initial_population  # noqa: E402
 
 
 def main(argv=None):
@@ -50,7 +53,7 @@ def main(argv=None):
     print(f"experiment: population {P}, {gens} generations, {args.workers} workers: {wall:.1f} s "
           f"(best fitness {rows[-1]['best']:.3f}); projected for {cfg.generations} generations "
           f"at this rate: {wall / gens * cfg.generations:.0f} s")
-    print(json.dumps({"evaluations_per_s": round(P / t_eval, 2), "robot_steps_per_s": round(samples / t_eval),
+    print(json.dumps({"evaluations_per_s": round(P / t_eval, 2), "samples_per_s": round(samples / t_eval),
                       "experiment_generations": gens, "experiment_wall_s": round(wall, 2),
                       "workers": args.workers}))
     return 0

@@ -11,7 +11,7 @@ timed apart and cached), driven through the same host protocol, with longer burs
 measurement lasts long enough; ``verilator_speedup`` is the ratio of the two signaling
 rates, measured in this process.  "Cell updates" counts simulated cell updates
 (N cells per pass); the hardware does ``N / pass_period`` of them per clock cycle
-(``emulator.timing``), which is printed too.  The last line is a JSON object;
+(``machine.timing``), which is printed too.  The last line is a JSON object;
 ``pysim_cycles_per_s`` is the 8x8x8, 1-lane signaling figure.
 """
 
@@ -27,16 +27,18 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from emulator import random_chromosomes  # noqa: E402
-from hdl.machine import Machine, machine_config  # noqa: E402
-from hdl.sim import simulate  # noqa: E402
+from machine import random_chromosomes  # noqa: E402
+from hdl.machine import Machine
+from machine import machine_config  # noqa: E402
+from host.device.sim_driver import simulate  # noqa: E402
+from machine import Design
 
 
 def bench(size, lanes, preset, repeats, steps):
     cfg = machine_config(size, preset)
     segs = random_chromosomes(cfg, 1, 2024, seed_probability=0.15)[0]
     t_build = time.perf_counter()
-    machine = Machine(cfg, lanes)
+    machine = Machine(Design(cfg, lanes))
     tm = machine.timing
     out = {"size": size, "lanes": lanes, "preset": preset, "cells": cfg.n_cells,
            "pass_period": tm.pass_period, "hw_cell_updates_per_cycle": round(tm.cell_updates_per_cycle(), 3)}
@@ -68,12 +70,12 @@ def bench(size, lanes, preset, repeats, steps):
 
 
 def bench_verilator(cfg, lanes, segs, repeats, steps):
-    from hdl.protocol import Protocol
+    from host.device.protocol import Protocol
     from host.device.verilator import VerilatorTransport, _load, build_library
     t = time.perf_counter()
-    lib = _load(build_library(cfg, lanes))
+    lib = _load(build_library(Design(cfg, lanes)))
     out = {"verilator_build_s": round(time.perf_counter() - t, 2)}
-    proto = Protocol(cfg, lanes)
+    proto = Protocol(Design(cfg, lanes))
     tr = VerilatorTransport(lib)
     tr.transact(proto.load_genotype(segs))
     tr.transact(proto.grow())

@@ -1,7 +1,7 @@
 """Robot control steps per second: sensing, the controller interface, physics and fitness for
 a batch of robots in the default world, without the CoDi module.
 
-Each step does what ``host.episode.evaluate`` does around the module's burst: read the eight
+Each step does what ``host.robot.episode.evaluate`` does around the module's burst: read the eight
 IR sensors (with noise), turn them into drives, turn channel sums into motor commands, move
 every robot with motor noise (pymunk crash test) and update the fitness.  The channel sums
 stand in for a module's: a reflex (straight on while sensors 1..4 see nothing, else turn
@@ -9,7 +9,9 @@ right on the spot), so the robots, all starting at the start pose as a populatio
 keep driving about without crashing; a robot that crashes all the same stays in the batch,
 stopped, and is sensed and stepped like the others.
 
-The last line printed is a JSON object with ``robot_steps_per_s`` (median over repeats).
+The last line printed is a JSON object with ``robot_steps_per_s`` (median over repeats): one
+step is one robot sensed, interfaced, moved and scored, without the CoDi module (that is
+``bench/evolve.py``'s ``samples_per_s``).
 """
 
 import argparse
@@ -23,10 +25,10 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from host.brain_interface import BrainInterface          # noqa: E402
-from host.fitness import ClockwiseProgress               # noqa: E402
-from host.robot import RobotBatch, RobotParams           # noqa: E402
-from host.world import load_world                        # noqa: E402
+from host.robot.interface import BrainInterface  # noqa: E402
+from host.robot.fitness import ClockwiseProgress  # noqa: E402
+from host.robot.khepera import RobotBatch, RobotParams  # noqa: E402
+from host.robot.world import load_world  # noqa: E402
 
 
 def run_once(world, iface, robots, steps, params, seed):

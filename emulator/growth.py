@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .chromosome import validate_segments, seed_lattice_mask
-from .config import MachineConfig
-from .phenotype import BLANK, NEURON, AXON, DENDRITE, Phenotype
+from machine.chromosome import validate_segments, seed_lattice_mask
+from machine.config import MachineConfig
+from machine.phenotype import BLANK, NEURON, AXON, DENDRITE, Phenotype
 
 __all__ = ["GrowthResult", "grow"]
 

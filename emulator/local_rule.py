@@ -10,9 +10,9 @@ blank cell.
 
 import numpy as np
 
-from .chromosome import unpack_segments, seed_lattice_mask
-from .phenotype import BLANK, NEURON, AXON, DENDRITE, Phenotype
-from .presets import Preset
+from machine.chromosome import unpack_segments, seed_lattice_mask
+from machine.phenotype import BLANK, NEURON, AXON, DENDRITE, Phenotype
+from machine.presets import Preset
 
 __all__ = ["growth_emission", "growth_update", "signal_emission", "signal_update",
            "initial_phenotype", "neighbour_states", "reference_grow", "reference_growth_tick",

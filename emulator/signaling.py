@@ -13,38 +13,15 @@ applied to every cell, which the tests check.
 
 import numpy as np
 
-from .config import MachineConfig
-from .errors import InputError
-from .phenotype import NEURON, AXON, DENDRITE, Phenotype
+from machine.config import MachineConfig
+from machine.config import check_drives
+from machine.errors import InputError
+from machine.phenotype import NEURON, AXON, DENDRITE, Phenotype
+from machine.checks import check_int
 
-__all__ = ["SignalState", "check_drives"]
+__all__ = ["SignalState"]
 
 
-def check_drives(config: MachineConfig, drives, n_modules):
-    """Validate host drives: ``(B, n_inputs)`` integers in ``0..drive_max``."""
-    try:
-        d = np.asarray(drives)
-    except Exception:
-        raise InputError("drives must be an array of integers") from None
-    if d.dtype == bool:
-        d = d.astype(np.int64)
-    if d.size and not np.issubdtype(d.dtype, np.integer):
-        if np.issubdtype(d.dtype, np.floating) and np.all(np.isfinite(d)) and np.all(d == np.round(d)):
-            d = d.astype(np.int64)
-        else:
-            raise InputError(f"drives must be integers, not {d.dtype} values")
-    if d.ndim == 1 and n_modules == 1:
-        d = d[None]
-    want = (n_modules, config.n_inputs)
-    if d.shape != want:
-        if d.ndim == 1 and d.shape[0] == config.n_inputs:
-            d = np.broadcast_to(d, want)
-        else:
-            raise InputError(f"drives must have shape (modules, inputs) = {want}, not {d.shape}")
-    if d.size and (d.min() < 0 or d.max() > config.drive_max):
-        bad = d.min() if d.min() < 0 else d.max()
-        raise InputError(f"drives must lie in 0..drive_max ({config.drive_max}); got {int(bad)}")
-    return np.asarray(d, np.int16)
 
 
 class SignalState:
@@ -155,8 +132,7 @@ class SignalState:
 
     def burst(self, drives, steps):
         """Run ``steps`` steps with the given drives; returns channel sums ``(B, n_channels)``."""
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
-            raise InputError(f"burst steps must be a non-negative integer, not {steps!r}")
+        steps = check_int(steps, "burst steps", lo=0, error=InputError)
         self.set_drives(drives)
         rows = np.zeros((self._chan_cells.size, self.n_modules), np.int32)
         cells = self._chan_cells

@@ -20,12 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .chromosome import random_chromosomes, pack_segments, validate_segments
-from .config import MachineConfig
-from .errors import CbmError, FileFormatError
+from machine.chromosome import random_chromosomes, pack_segments, validate_segments
+from machine.config import MachineConfig
+from machine.errors import CbmError, FileFormatError
+from machine.files import read_json
 from .growth import grow
-from .phenotype import word_bits
-from .presets import get_preset
+from machine.phenotype import word_bits
+from machine.presets import get_preset
 from .signaling import SignalState
 
 __all__ = ["VectorCase", "Burst", "generate_cases", "write_vectors", "load_vectors", "load_case",
@@ -280,12 +281,8 @@ def _read_meta(path, what):
     """A vector JSON file (case or index) with the right format and version."""
     if not os.path.exists(path):
         raise FileFormatError(f"{path}: vector {what} is missing")
-    try:
-        with open(path) as f:
-            meta = json.load(f)
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise FileFormatError(f"{path}: not a JSON file ({e})") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+    meta = read_json(path, f"vector {what}")
+    if meta.get("format") != FORMAT:
         raise FileFormatError(f"{path}: not a vector {what} (format is not {FORMAT!r})")
     if meta.get("version") != FORMAT_VERSION:
         raise FileFormatError(f"{path}: unsupported vector format version {meta.get('version')!r}")

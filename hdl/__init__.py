@@ -1,14 +1,15 @@
-"""Gateware of the CBM-style CoDi machine (Amaranth HDL).
+"""Gateware of the CBM-style CoDi machine (Amaranth HDL), and the wire format it owns.
 
 - ``cell``: the CoDi cell rule (one combinational component, both phases, any preset);
 - ``window``: delay lines and boundary multiplexers that give a cell its neighbours;
 - ``sweep``: the raster-order sweep pipeline (``L`` lanes, in-place write-back);
 - ``io``: input drives and output-channel sums;
 - ``controller``: the command state machine behind the host streams;
-- ``machine``: the top level, ``Machine(config, lanes)``;
-- ``protocol``: the host protocol (command encoding, response decoding; no gateware);
-- ``sim``: driving a ``Machine`` in Amaranth's simulator;
+- ``machine``: the top level, ``Machine(design)`` for a ``machine.Design``;
+- ``protocol``: the wire format (opcodes, word layouts, INFO words; no gateware);
 - ``verilog``: Verilog generation.
 
-``docs/machine.md`` describes the design; ``emulator.timing`` its cycle counts.
+This package imports Amaranth, itself and the shared description ``machine`` only (a test
+checks it); the host side of the protocol, the simulation driver and the tool runners live
+in ``host``.  ``docs/machine.md`` describes the design; ``machine.timing`` its cycle counts.
 """

@@ -23,9 +23,9 @@ from amaranth import *
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
-from emulator.errors import ConfigError
-from emulator.phenotype import BLANK, NEURON, AXON, DENDRITE
-from emulator.presets import get_preset
+from machine.checks import check_int
+from machine.phenotype import BLANK, NEURON, AXON, DENDRITE
+from machine.presets import get_preset
 
 __all__ = ["state_layout", "NEIGHBOUR_LAYOUT", "Cell", "check_drive_bits"]
 
@@ -33,7 +33,7 @@ __all__ = ["state_layout", "NEIGHBOUR_LAYOUT", "Cell", "check_drive_bits"]
 def state_layout(acc_bits=5):
     """The packed phenotype word: bits 0..1 type, 2..4 gate, 5..6 sig, 7.. acc.
 
-    Identical to ``emulator.phenotype.pack_words``: a memory row of this layout is a
+    Identical to ``machine.phenotype.pack_words``: a memory row of this layout is a
     ``Phenotype.words()`` value.
     """
     return data.StructLayout({
@@ -54,9 +54,7 @@ NEIGHBOUR_LAYOUT = data.StructLayout({
 
 
 def check_drive_bits(drive_bits):
-    if isinstance(drive_bits, bool) or not isinstance(drive_bits, int) or not 1 <= drive_bits <= 7:
-        raise ConfigError(f"drive_bits must be an integer in 1..7, not {drive_bits!r}")
-    return drive_bits
+    return check_int(drive_bits, "drive_bits", 1, 7)
 
 
 def _onehot(v):
@@ -77,7 +75,7 @@ class Cell(wiring.Component):
 
     Parameters
     ----------
-    preset : ``emulator.Preset`` or preset name
+    preset : ``machine.Preset`` or preset name
     drive_bits : width of the external drive input (``MachineConfig.drive_bits``)
 
     Members
@@ -92,13 +90,15 @@ class Cell(wiring.Component):
     changed : Out(1)                  growth: the cell's type changed (blank grew)
     """
 
-    def __init__(self, preset="cho-song", drive_bits=4):
-        try:
-            self._preset = get_preset(preset)
-            self._drive_bits = check_drive_bits(drive_bits)
-        except ConfigError:
-            self._MustUse__silence = True        # refused: no "never elaborated" warning
-            raise
+    def __new__(cls, preset="cho-song", drive_bits=4, *, src_loc_at=0):
+        # checked before the object exists, so that a refused Cell is no Elaboratable that
+        # Amaranth would later report as never elaborated
+        preset, drive_bits = get_preset(preset), check_drive_bits(drive_bits)
+        self = super().__new__(cls, src_loc_at=src_loc_at + 1)
+        self._preset, self._drive_bits = preset, drive_bits
+        return self
+
+    def __init__(self, preset="cho-song", drive_bits=4, *, src_loc_at=0):
         layout = state_layout(self._preset.acc_bits)
         super().__init__({
             "own": In(layout),

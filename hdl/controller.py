@@ -20,7 +20,7 @@ from amaranth.lib.memory import ReadPort, WritePort
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
-from emulator.phenotype import word_bits
+from machine.phenotype import word_bits
 
 from . import protocol as proto
 from .io import IOControl
@@ -48,7 +48,9 @@ class Controller(wiring.Component):
                                           while the sweep is idle
     """
 
-    def __init__(self, config, lanes, pheno_row, geno_row):
+    def __init__(self, design, pheno_row, geno_row):
+        config, lanes = design.config, design.lanes
+        self._design = design
         self._config = config
         self._lanes = lanes
         self._words = config.n_cells // lanes
@@ -139,7 +141,7 @@ class Controller(wiring.Component):
         n_emit = Signal(range(max(C, proto.INFO_WORDS, proto.STATUS_WORDS) + 1))
         emit_word = Signal(32)
         emit_ack = Signal(32)
-        info = proto.info_words(cfg, L)
+        info = proto.info_words(self._design)
         m.d.comb += self.io.chan_index.eq(count)
         with m.Switch(opcode):
             with m.Case(proto.OP_READ_OUTPUTS):

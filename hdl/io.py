@@ -27,7 +27,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-from .protocol import channel_bits, check_channels
+from .protocol import channel_bits
 
 __all__ = ["IOControl", "IOUnit", "io_table", "channel_bits"]
 
@@ -90,12 +90,12 @@ class IOUnit(wiring.Component):
     host : In(IOControl)                drive writes, clear, channel read-out
     """
 
-    def __init__(self, config, lanes):
+    def __init__(self, design):
+        config, lanes = design.config, design.lanes
         self._config = config
         self._lanes = lanes
         self._words = config.n_cells // lanes
         self._entries, self._input_map = io_table(config, lanes)
-        check_channels(config)
         self._chan_bits = channel_bits(config)
         db = config.drive_bits
         super().__init__({

@@ -21,7 +21,7 @@ stage     cycle of word ``w``  what happens
 ========  ===================  ===========================================================
 
 ``done`` is asserted in cycle ``k = W + R + 3`` (the last write), so a pass takes
-``W + R + 4`` cycles from the ``start`` strobe to ``done`` (``emulator.timing``).
+``W + R + 4`` cycles from the ``start`` strobe to ``done`` (``machine.timing``).
 ``changed`` (valid with ``done``) is set when any cell changed type during the pass.
 """
 
@@ -31,7 +31,7 @@ from amaranth.lib.memory import ReadPort, WritePort
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
-from emulator.phenotype import BLANK, NEURON
+from machine.phenotype import BLANK, NEURON
 
 from .cell import Cell, state_layout
 from .window import Window
@@ -66,7 +66,7 @@ class Sweep(wiring.Component):
 
     Parameters
     ----------
-    config : ``emulator.MachineConfig``
+    config : ``machine.MachineConfig``
     lanes : cells per memory word (already validated by ``Machine``)
 
     Members
@@ -82,7 +82,8 @@ class Sweep(wiring.Component):
     wb_sig : Out(ArrayLayout(signed(2), L))       its new sig per lane
     """
 
-    def __init__(self, config, lanes):
+    def __init__(self, design):
+        config, lanes = design.config, design.lanes
         self._config = config
         self._lanes = lanes
         preset = config.preset

@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from emulator import MachineConfig, random_chromosomes, grow, SignalState
-from emulator.presets import preset_names
+from machine import MachineConfig, random_chromosomes
+from emulator import grow, SignalState
+from machine.presets import preset_names
 
 
 def configure(p):
@@ -31,7 +32,7 @@ def main(args):
     print(f"signaling: {args.steps} steps with every neuron driven by 1: total activity "
           f"{int(activity[0, 0])} over {counts['neurons']} neurons")
     if args.png:
-        from host.plots import plot_module
+        from host.plots.figures import plot_module
         plot_module(res.phenotype, cfg.size, args.png,
                     title=f"{X}x{Y}x{Z} {cfg.preset.name}, seed {args.seed}: grown in {int(res.ticks[0])} ticks")
         print(f"wrote {args.png}")

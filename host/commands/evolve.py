@@ -7,15 +7,15 @@ continues an interrupted run exactly; results do not depend on ``--workers`` or 
 
 import os
 
-from emulator.errors import ConfigError
-from emulator.presets import preset_names
-from host.brain_interface import InterfaceParams
+from machine.errors import ConfigError
+from machine.presets import preset_names
+from host.robot.interface import InterfaceParams
 from host.device import DEVICES
-from host.episode import EpisodeParams
-from host.evolve import EvolutionConfig, run_evolution
-from host.ga import GAParams
-from host.runfolder import RunFolder, RunFolderError
-from host.world import DEFAULT_WORLD
+from host.robot.episode import EpisodeParams
+from host.evolution.experiment import EvolutionConfig, run_evolution
+from host.evolution.ga import GAParams
+from host.evolution.runfolder import RunFolder, RunFolderError
+from host.robot.world import DEFAULT_WORLD
 
 #: option -> (where it lives in EvolutionConfig.to_dict(), default)
 RESULT_OPTIONS = {

@@ -7,16 +7,16 @@ channel sums, motor commands and fitness) into ``--out``.
 """
 
 import dataclasses
-import json
 import os
 
-from emulator import Chromosome
-from emulator.errors import CbmError, ConfigError, FileFormatError
-from host.brain_interface import BrainInterface
+from machine import Chromosome, Design
+from machine.errors import CbmError, ConfigError
+from machine.files import read_json
+from host.robot.interface import BrainInterface
 from host.device import get_backend
-from host.episode import EpisodeParams
-from host.replay import replay
-from host.world import DEFAULT_WORLD, load_world
+from host.robot.episode import EpisodeParams
+from host.robot.record import replay
+from host.robot.world import DEFAULT_WORLD, load_world
 
 
 def configure(p):
@@ -44,13 +44,7 @@ def _load_params(path):
     """``(EpisodeParams, world dict or None)`` from a parameters file or a run's config.json."""
     if path is None:
         return EpisodeParams(), None
-    if not os.path.exists(path):
-        raise FileFormatError(f"parameters file {path} does not exist")
-    try:
-        with open(path) as f:
-            d = json.load(f)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise FileFormatError(f"{path}: not a JSON parameters file ({e})") from None
+    d = read_json(path, "parameters")
     world = None
     if isinstance(d, dict) and d.get("format") == "cbm-evolution":
         d, world = d.get("episode", {}), d.get("world")
@@ -68,20 +62,19 @@ def main(args):
         params = dataclasses.replace(
             params, robot=dataclasses.replace(params.robot, sensor_noise=False, motor_noise=False))
     if args.world is None and run_world is not None:
-        from host.world import World
+        from host.robot.world import World
         world = World.from_dict(run_world, f"{args.params} world")
     else:
         world = load_world(args.world or DEFAULT_WORLD)
     chrom = Chromosome.load(args.chromosome)
-    segments = chrom.check_config(BrainInterface(params.interface).config)
+    cfg = BrainInterface(params.interface).config
+    segments = chrom.check_config(cfg)
+    backend = get_backend(args.device, args.lanes)
+    if args.lanes is not None:
+        Design(cfg, args.lanes)                # refuse bad lanes before anything is written
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise CbmError(f"--out {args.out} exists and is not a folder")
     os.makedirs(args.out, exist_ok=True)
-
-    backend = get_backend(args.device, args.lanes)
-    if args.lanes is not None:
-        from hdl.protocol import check_lanes
-        check_lanes(BrainInterface(params.interface).config, args.lanes)
     res = replay(segments, world, args.seed, params, args.out, backend=backend,
                  extra={"chromosome": os.path.abspath(args.chromosome), "device": args.device})
     fit, lap, crashed, n = float(res.fitness[0]), bool(res.lap[0]), bool(res.crashed[0]), int(res.samples[0])

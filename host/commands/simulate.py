@@ -16,10 +16,12 @@ import time
 
 import numpy as np
 
-from emulator import Chromosome, SignalState, grow
-from emulator.errors import InputError
-from hdl.options import add_machine_options, config_from_args, parse_lanes
-from hdl.protocol import Protocol
+from machine import Chromosome
+from emulator import SignalState, grow
+from machine.errors import InputError
+from host.commands.options import add_machine_options, config_from_args, parse_lanes
+from host.device.protocol import Protocol
+from machine import Design
 
 
 def configure(p):
@@ -41,8 +43,8 @@ def _ints(text, name):
 
 
 def main(args):
-    from hdl.machine import Machine          # Amaranth is imported only when needed
-    from hdl.sim import peek_phenotype, simulate
+    from hdl.machine import Machine  # Amaranth is imported only when needed
+    from host.device.sim_driver import peek_phenotype, simulate
 
     chrom = Chromosome.load(args.chromosome)
     if args.preset is None:
@@ -57,8 +59,8 @@ def main(args):
     drives = _ints(args.drives, "--drives")
     if len(drives) == 1 and cfg.n_inputs != 1:
         drives = drives * cfg.n_inputs
-    request = Protocol(cfg, lanes).signal(drives, steps)   # validates lanes, drives, steps
-    machine = Machine(cfg, lanes)
+    request = Protocol(Design(cfg, lanes)).signal(drives, steps)   # validates lanes, drives, steps
+    machine = Machine(Design(cfg, lanes))
     X, Y, Z = cfg.size
     print(f"{args.chromosome}: {X}x{Y}x{Z} {cfg.preset.name}; machine with {lanes} "
           f"lane{'s' if lanes > 1 else ''}, {cfg.n_inputs} inputs, {cfg.n_channels} channels")

@@ -7,7 +7,7 @@
 
 import os
 
-from emulator.errors import CbmError
+from machine.errors import CbmError
 from emulator.vectors import write_vectors, load_vectors
 
 
@@ -37,7 +37,7 @@ def _lanes(case, lanes):
 def main(args):
     replay = "emulator" if args.check else args.replay
     if replay:
-        from host.vector_replay import SIMULATORS, replay_case
+        from host.device.vector_check import SIMULATORS, replay_case
         if replay not in SIMULATORS:
             raise CbmError(f"unknown simulator {replay!r}; simulators: {', '.join(SIMULATORS)}")
         failed = 0
@@ -49,7 +49,7 @@ def main(args):
             failed += bool(problems)
         return 1 if failed else 0
     if args.export:
-        from hdl.replay import write_streams
+        from host.toolchain.icarus import write_streams
         for case in _cases(args):
             n_cmd, n_rsp = write_streams(case, os.path.join(args.export, case.name), _lanes(case, args.lanes))
             print(f"{case.name}: {n_cmd} command words, {n_rsp} response words "

@@ -8,8 +8,9 @@ streams (``docs/machine.md``).  ``-o -`` writes to standard output.
 
 import sys
 
-from emulator.errors import ConfigError
-from hdl.options import add_machine_options, config_from_args, parse_lanes
+from machine.errors import ConfigError
+from host.commands.options import add_machine_options, config_from_args, parse_lanes
+from machine import Design
 
 
 def configure(p):
@@ -19,11 +20,11 @@ def configure(p):
 
 
 def main(args):
-    from hdl.verilog import convert          # Amaranth is imported only when needed
+    from hdl.verilog import convert  # Amaranth is imported only when needed
 
     cfg = config_from_args(args, args.size)
     lanes = parse_lanes(args.lanes)
-    text = convert(cfg, lanes, name=args.name)
+    text = convert(Design(cfg, lanes), name=args.name)
     if args.output == "-":
         sys.stdout.write(text)
         return 0

@@ -5,21 +5,24 @@ the commands of the machine's host protocol (``hdl.protocol``), each applied to 
 module at once: ``load_genotype``, ``grow``, ``signal``, ``read_outputs``,
 ``read_phenotype``, ``write_phenotype``, ``status``.  Back ends differ only in where the
 machine runs (the golden model, Amaranth's simulator, Verilator on the generated Verilog);
-they must give identical results.  ``DeviceBackend`` adapts a device to the robot loop's
-seam (``host.episode``): ``grow(config, segments)`` returns grown modules with ``burst`` and
-``select``.
+they must give identical results.  Every device is opened for a ``machine.Design`` (the
+configuration with its lane count, validated where it was made).  ``DeviceModules`` is what
+the robot loop (``host.robot.episode``) holds: grown modules with ``burst`` and ``select``.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from emulator.chromosome import validate_segments
-from emulator.config import MachineConfig
-from emulator.errors import CbmError, ConfigError, InputError
-from emulator.timing import Timing
+from hdl.protocol import MAX_STEPS
+from machine.checks import check_int
+from machine.chromosome import validate_segments
+from machine.config import check_drives
+from machine.design import Design
+from machine.errors import CbmError, ConfigError, InputError
+from machine.phenotype import NEURON, Phenotype
 
-__all__ = ["Device", "DeviceError", "DeviceStatus", "DeviceBackend", "DeviceModules", "default_lanes"]
+__all__ = ["Device", "DeviceError", "DeviceStatus", "DeviceModules"]
 
 
 class DeviceError(CbmError):
@@ -36,27 +39,19 @@ class DeviceStatus:
     cycles: np.ndarray
 
 
-def default_lanes(config: MachineConfig):
-    """The lane count hardware back ends use unless told: 4, 2 or 1, whichever divides X."""
-    X = config.size[0]
-    return next(L for L in (4, 2, 1) if X % L == 0)
-
-
 class Device:
     """Base class: argument checks shared by every back end."""
 
     name = "?"
 
-    def __init__(self, config: MachineConfig, n_modules, lanes=None):
-        if not isinstance(config, MachineConfig):
-            raise ConfigError(f"config must be an emulator.MachineConfig, not {type(config).__name__}")
-        if isinstance(n_modules, bool) or not isinstance(n_modules, (int, np.integer)) or n_modules < 0:
-            raise ConfigError(f"n_modules must be a non-negative integer, not {n_modules!r}")
-        from hdl.protocol import check_lanes
-        self.config = config
-        self.n_modules = int(n_modules)
-        self.lanes = check_lanes(config, default_lanes(config) if lanes is None else lanes)
-        self.timing = Timing(config, self.lanes)
+    def __init__(self, design: Design, n_modules):
+        if not isinstance(design, Design):
+            raise ConfigError(f"a device needs a machine.Design, not {type(design).__name__}")
+        self.design = design
+        self.config = design.config
+        self.lanes = design.lanes
+        self.n_modules = check_int(n_modules, "n_modules", lo=0)
+        self.timing = design.timing
 
     # helpers for subclasses -----------------------------------------------------------
     def _segments(self, segments):
@@ -67,14 +62,10 @@ class Device:
         return s
 
     def _drives(self, drives):
-        from emulator.signaling import check_drives
         return check_drives(self.config, drives, self.n_modules)
 
     def _steps(self, steps):
-        from hdl.protocol import MAX_STEPS
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 0 <= steps <= MAX_STEPS:
-            raise InputError(f"burst steps must be an integer in 0..{MAX_STEPS}, not {steps!r}")
-        return int(steps)
+        return check_int(steps, "burst steps", 0, MAX_STEPS, InputError)
 
     def _keep(self, keep):
         idx = np.arange(self.n_modules)[keep]
@@ -122,12 +113,28 @@ class Device:
 
 
 class DeviceModules:
-    """Grown modules on a device, as the robot loop sees them."""
+    """Grown modules on a device, as the robot loop sees them.
 
-    def __init__(self, device, ticks, stable):
+    ``ticks`` and ``stable`` are the GROW results, ``phenotype`` the grown modules read back
+    from the device that grew them (READ_PHENOTYPE) and ``neurons`` their neuron counts, so
+    the evolution and the replay report what ran without growing anything a second time.
+    """
+
+    def __init__(self, device, ticks, stable, phenotype):
         self.device = device
         self.ticks = np.asarray(ticks)
         self.stable = np.asarray(stable)
+        #: the grown modules (``Phenotype``), as the device read them back after GROW
+        self.phenotype = phenotype
+        self.neurons = (phenotype.type == NEURON).sum(axis=1)
+
+    @classmethod
+    def grow(cls, device, segments):
+        """Load ``segments`` (one chromosome per module), grow them, count their neurons."""
+        device.load_genotype(segments)
+        ticks, stable = device.grow()
+        grown = Phenotype.from_words(device.read_phenotype(), device.config.preset.acc_bits)
+        return cls(device, ticks, stable, grown)
 
     @property
     def n_modules(self):
@@ -138,27 +145,8 @@ class DeviceModules:
         return self.device.read_outputs()
 
     def select(self, keep):
-        return DeviceModules(self.device.select(keep), self.ticks[keep], self.stable[keep])
+        return DeviceModules(self.device.select(keep), self.ticks[keep], self.stable[keep],
+                             self.phenotype.select(keep))
 
     def close(self):
         self.device.close()
-
-
-class DeviceBackend:
-    """The robot loop's CoDi back end on a named device (see ``host.device.open_device``)."""
-
-    def __init__(self, name="emulator", lanes=None, **options):
-        from . import DEVICES
-        if name not in DEVICES:
-            raise ConfigError(f"unknown device {name!r}; devices: {', '.join(DEVICES)}")
-        self.name = name
-        self.lanes = lanes
-        self.options = options
-
-    def grow(self, config, segments):
-        from . import open_device
-        segments = validate_segments(segments, config, batched=True)
-        dev = open_device(self.name, config, segments.shape[0], lanes=self.lanes, **self.options)
-        dev.load_genotype(segments)
-        ticks, stable = dev.grow()
-        return DeviceModules(dev, ticks, stable)

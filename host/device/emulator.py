@@ -10,8 +10,9 @@ reads what the hardware's counter would (with the host streaming at full rate).
 import numpy as np
 
 from emulator.growth import grow
-from emulator.phenotype import Phenotype
 from emulator.signaling import SignalState
+from machine.phenotype import Phenotype
+
 from .base import Device, DeviceStatus
 
 __all__ = ["EmulatorDevice"]
@@ -20,8 +21,9 @@ __all__ = ["EmulatorDevice"]
 class EmulatorDevice(Device):
     name = "emulator"
 
-    def __init__(self, config, n_modules, lanes=None):
-        super().__init__(config, n_modules, lanes)
+    def __init__(self, design, n_modules):
+        super().__init__(design, n_modules)
+        config = self.config
         B, N = self.n_modules, config.n_cells
         self._segments = np.zeros((B, N), np.uint16)
         self._grown = np.zeros(B, bool)
@@ -62,9 +64,9 @@ class EmulatorDevice(Device):
         return self._state.phenotype().words(self.config.preset.acc_bits)
 
     def write_phenotype(self, words):
-        from hdl.protocol import Protocol
+        from host.device.protocol import Protocol
         w = np.asarray(words)
-        proto = Protocol(self.config, self.lanes)
+        proto = Protocol(self.design)
         for row in np.atleast_2d(w):
             proto.write_phenotype(row)                     # the machine's own checks
         self._state = self._fresh_state(Phenotype.from_words(np.atleast_2d(w), self.config.preset.acc_bits))

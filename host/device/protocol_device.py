@@ -1,16 +1,16 @@
 """A device made of one hardware machine per module, each reached through a transport.
 
-A transport sends a ``hdl.protocol`` request's words to one machine and returns its
+A transport sends a ``host.device.protocol`` request's words to one machine and returns its
 response packet with the cycle the command word was accepted and the cycle ``done`` rose.
-``ProtocolDevice`` encodes every command with ``hdl.protocol.Protocol``, runs it on every
+``ProtocolDevice`` encodes every command with ``host.device.protocol.Protocol``, runs it on every
 module's machine, decodes the answers, and (by default) checks each command's cycle count
 against the timing model: the machine must answer on exactly the predicted cycle.
 """
 
 import numpy as np
 
-from hdl.protocol import Protocol
 from .base import Device, DeviceError, DeviceStatus
+from .protocol import Protocol
 
 __all__ = ["ProtocolDevice"]
 
@@ -19,9 +19,9 @@ class ProtocolDevice(Device):
     """``transports``: one per module, each with ``transact(request) -> (packet, accepted,
     done)`` and ``close()``."""
 
-    def __init__(self, config, transports, lanes=None, check_timing=True):
-        super().__init__(config, len(transports), lanes)
-        self.protocol = Protocol(config, self.lanes)
+    def __init__(self, design, transports, check_timing=True):
+        super().__init__(design, len(transports))
+        self.protocol = Protocol(design)
         self._transports = list(transports)
         self.check_timing = check_timing
         self.last_cycles = np.zeros(self.n_modules, np.int64)

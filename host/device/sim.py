@@ -1,7 +1,7 @@
 """The gateware in Amaranth's simulator as a device: one simulated ``Machine`` per module.
 
 Each machine's simulation runs in its own thread, in an async testbench that takes
-requests from a queue, drives them through ``hdl.sim.MachineDriver`` (the same driver the
+requests from a queue, drives them through ``host.device.sim_driver.MachineDriver`` (the same driver the
 gateware tests use) and hands back the response packet with its cycle stamps.  Between
 commands the simulation simply waits; simulated time does not pass.
 """
@@ -18,11 +18,11 @@ _STOP = object()
 
 
 class SimTransport:
-    def __init__(self, config, lanes, vcd=None):
+    def __init__(self, design, vcd=None):
         from amaranth.sim import Simulator
         from hdl.machine import Machine
-        from hdl.sim import CLOCK_PERIOD, MachineDriver
-        self.machine = Machine(config, lanes)
+        from host.device.sim_driver import CLOCK_PERIOD, MachineDriver
+        self.machine = Machine(design)
         self._inbox = queue.Queue()
         self._outbox = queue.Queue()
         sim = Simulator(self.machine)
@@ -77,11 +77,8 @@ class SimTransport:
 class SimDevice(ProtocolDevice):
     name = "sim"
 
-    def __init__(self, config, n_modules, lanes=None, check_timing=True, vcd=None):
-        from .base import default_lanes
-        from hdl.protocol import check_lanes
-        lanes = check_lanes(config, default_lanes(config) if lanes is None else lanes)
+    def __init__(self, design, n_modules, check_timing=True, vcd=None):
         if vcd and n_modules != 1:
             raise DeviceError("a waveform (vcd) can be written for a single module only")
-        transports = [SimTransport(config, lanes, vcd) for _ in range(n_modules)]
-        super().__init__(config, transports, lanes, check_timing)
+        transports = [SimTransport(design, vcd) for _ in range(n_modules)]
+        super().__init__(design, transports, check_timing)

@@ -17,7 +17,7 @@ import sys
 import tempfile
 from importlib import resources
 
-from .base import DeviceError, default_lanes
+from .base import DeviceError
 from .protocol_device import ProtocolDevice
 
 __all__ = ["VerilatorDevice", "VerilatorTransport", "build_library", "verilator_version", "cache_dir"]
@@ -47,14 +47,14 @@ def _need(tool, how):
         raise DeviceError(f"the verilator device needs {tool!r}, which is not on PATH; {how}")
 
 
-def build_library(config, lanes, quiet=True):
+def build_library(design, quiet=True):
     """Path of the compiled shared library for this configuration (built if needed)."""
     from hdl.verilog import convert
     root, version = _verilator_root()
     _need("perl", "install perl (Debian: apt-get install perl)")
     _need("make", "install make (Debian: apt-get install make)")
     _need("g++", "install a C++ compiler (Debian: apt-get install g++)")
-    verilog = convert(config, lanes)
+    verilog = convert(design)
     harness = resources.files("host.device").joinpath("verilator_harness.cpp").read_text()
     key = hashlib.sha256("\0".join([verilog, harness, version, sys.platform]).encode()).hexdigest()[:20]
     final = os.path.join(cache_dir(), "verilator", key)
@@ -151,8 +151,6 @@ class VerilatorTransport:
 class VerilatorDevice(ProtocolDevice):
     name = "verilator"
 
-    def __init__(self, config, n_modules, lanes=None, check_timing=True):
-        from hdl.protocol import check_lanes
-        lanes = check_lanes(config, default_lanes(config) if lanes is None else lanes)
-        lib = _load(build_library(config, lanes))
-        super().__init__(config, [VerilatorTransport(lib) for _ in range(n_modules)], lanes, check_timing)
+    def __init__(self, design, n_modules, check_timing=True):
+        lib = _load(build_library(design))
+        super().__init__(design, [VerilatorTransport(lib) for _ in range(n_modules)], check_timing)

@@ -1,6 +1,6 @@
 // C interface to a Verilated cbm_machine, loaded by host/device/verilator.py with ctypes.
 //
-// cbm_command() drives one command of the host protocol exactly as hdl/sim.py's
+// cbm_command() drives one command of the host protocol exactly as host/device/sim_driver.py's
 // MachineDriver does in Amaranth's simulator: it offers the command's words on cmd back to
 // back, keeps rsp.ready high, samples every output in the cycle before the clock edge, and
 // returns the response packet with the cycle the command word was accepted and the cycle

@@ -5,14 +5,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from emulator import MachineConfig, SignalState, grow, PRESETS
-from emulator.chromosome import random_chromosomes
-from emulator.local_rule import (growth_update, signal_update, reference_grow,
-                                 reference_signal_step, initial_phenotype)
+from machine import MachineConfig, PRESETS
+from emulator import SignalState, grow
+from machine.chromosome import random_chromosomes
+from emulator.local_rule import (growth_update, signal_update, reference_grow, reference_signal_step, initial_phenotype)
 
-from emu_spec import (BLANK, NEURON, AXON, DENDRITE, E, W, N, S, T, B, bit, make_segments,
-                      grown_cells)
-from emu_cases import LONE_SIZE, LONE_SEGMENTS, LONE_EXPECTED, CODI_SIZE, CODI_SEGMENTS, CODI_EXPECTED
+from emu_spec import (BLANK, NEURON, AXON, DENDRITE, E, W, N, S, T, B, bit, make_segments, grown_cells)
+from emu_cases import (LONE_SIZE, LONE_SEGMENTS, LONE_EXPECTED, CODI_SIZE, CODI_SEGMENTS, CODI_EXPECTED)
 
 CHO = PRESETS["cho-song"]
 CODI = PRESETS["codi-1bit"]

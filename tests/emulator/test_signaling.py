@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-import emulator
-from emulator import MachineConfig, SignalState, grow, PRESETS, InputError
-from emulator.chromosome import random_chromosomes
+import machine
+from machine import MachineConfig, PRESETS, InputError
+from emulator import SignalState, grow
+from machine.chromosome import random_chromosomes
 
-from emu_spec import (BLANK, NEURON, AXON, DENDRITE, E, W, N, S, T, B, bit, make_segments,
-                      make_phenotype, cell_field, index, spec_signal_step, spec_activity)
+from emu_spec import (BLANK, NEURON, AXON, DENDRITE, E, W, N, S, T, B, bit, make_segments, make_phenotype, cell_field, index, spec_signal_step, spec_activity)
 
 CHO = PRESETS["cho-song"]
 CODI = PRESETS["codi-1bit"]
@@ -429,7 +429,7 @@ def test_drives_apply_to_every_input_neuron_independently():
 def _chain_batch(drives_per_module):
     B_ = len(drives_per_module)
     ph = make_phenotype(CHAIN_SIZE, chain_cells())
-    ph = emulator.Phenotype(*(np.repeat(getattr(ph, f), B_, axis=0) for f in ("type", "gate", "acc", "sig")))
+    ph = machine.Phenotype(*(np.repeat(getattr(ph, f), B_, axis=0) for f in ("type", "gate", "acc", "sig")))
     cfg = MachineConfig(CHAIN_SIZE, "cho-song", input_cells=[N1], channels=CHAIN_CHANNELS)
     return cfg, SignalState(cfg, ph, np.zeros((B_, cfg.n_cells), np.uint16))
 
@@ -498,7 +498,7 @@ def test_select_repeated_index_is_a_copy_or_refused():
     cfg, st_ = _chain_batch([0, 0])
     try:
         two = st_.select([0, 0])
-    except emulator.CbmError:
+    except machine.CbmError:
         return
     out = two.burst([[3], [3]], 12)
     assert out.tolist() == [CHAIN_TOTAL_12, CHAIN_TOTAL_12]
@@ -509,7 +509,7 @@ def test_select_repeated_index_is_a_copy_or_refused():
 def _two_module_state():
     cfg = MachineConfig((3, 3, 3), "cho-song", input_cells=[(1, 1, 1)], drive_max=7)
     ph = make_phenotype((3, 3, 3), {(1, 1, 1): (NEURON, E)})
-    ph = emulator.Phenotype(*(np.repeat(getattr(ph, f), 2, axis=0) for f in ("type", "gate", "acc", "sig")))
+    ph = machine.Phenotype(*(np.repeat(getattr(ph, f), 2, axis=0) for f in ("type", "gate", "acc", "sig")))
     return SignalState(cfg, ph, np.zeros((2, 27), np.uint16))
 
 
@@ -583,7 +583,7 @@ def _with_inputs_made_neurons(cfg, pheno):
         if k % 3 != 2:
             t[:, i] = NEURON
             g[:, i] = (k * 5 + 1) % 6
-    return emulator.Phenotype(t, g, pheno.acc.copy(), pheno.sig.copy())
+    return machine.Phenotype(t, g, pheno.acc.copy(), pheno.sig.copy())
 
 
 @settings(max_examples=50, deadline=None)

@@ -7,11 +7,11 @@ import shutil
 import numpy as np
 import pytest
 
-from emulator.errors import FileFormatError
+from machine.errors import FileFormatError
 from emulator.vectors import load_vectors, load_case, check_case
-from host.cli import main as cbm
+from host.commands.cli import main as cbm
+from repo_paths import VECTORS
 
-VECTORS = os.path.join(os.path.dirname(__file__), "..", "..", "sim_vectors")
 
 
 def _tree(folder):

@@ -11,10 +11,10 @@ import pytest
 from amaranth import Cat, Fragment
 from amaranth.sim import Simulator
 
-from emulator.errors import ConfigError
+from machine.errors import ConfigError
 from emulator.local_rule import growth_update, signal_update
-from emulator.phenotype import pack_words, unpack_words, word_bits
-from emulator.presets import get_preset
+from machine.phenotype import pack_words, unpack_words, word_bits
+from machine.presets import get_preset
 from hdl.cell import Cell, NEIGHBOUR_LAYOUT, state_layout
 
 CUSTOM = get_preset("cho-song").replace(

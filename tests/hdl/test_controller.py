@@ -7,10 +7,12 @@ commands (a burst of 0 steps, growing an all-zero genotype).
 
 import numpy as np
 
-from emulator import grow, random_chromosomes
+from emulator import grow
 from hdl import protocol as proto
-from hdl.machine import Machine, machine_config
-from hdl.sim import peek_phenotype, simulate
+from hdl.machine import Machine
+from host.device.protocol import GrowResult, Protocol
+from host.device.sim_driver import peek_phenotype, simulate
+from machine import Design, machine_config, random_chromosomes
 
 
 async def slow_transaction(ctx, mach, request, rng, p_valid=0.5, p_ready=0.4):
@@ -45,8 +47,8 @@ def test_a_pausing_host_gets_the_same_answers():
     cfg = cfg.replace(input_cells=[(x, y, 1) for x in range(4) for y in range(4)],
                       channels=[[(x, 0, 0) for x in range(4)], [(1, 1, 1), (2, 2, 1)]])
     segs = random_chromosomes(cfg, 1, rng, seed_probability=0.4)[0]
-    mach = Machine(cfg, 2)
-    p = mach.protocol
+    mach = Machine(Design(cfg, 2))
+    p = Protocol(mach.design)
     fast, slow = {}, {}
 
     async def session(ctx, run, out):
@@ -71,7 +73,7 @@ def test_a_pausing_host_gets_the_same_answers():
 
     simulate(mach, tb)
     g = grow(cfg, segs)
-    assert fast["grow"] == proto.GrowResult(int(g.ticks[0]), bool(g.stable[0]))
+    assert fast["grow"] == GrowResult(int(g.ticks[0]), bool(g.stable[0]))
     assert np.array_equal(fast["pheno"], g.phenotype.words()[0])
     for k in fast:
         a, b = fast[k], slow[k]
@@ -80,8 +82,8 @@ def test_a_pausing_host_gets_the_same_answers():
 
 
 def test_unknown_opcode_gets_an_error_acknowledge():
-    mach = Machine(machine_config("2x2x2"), 1)
-    p = mach.protocol
+    mach = Machine(Design(machine_config("2x2x2"), 1))
+    p = Protocol(mach.design)
     seen = {}
 
     async def tb(ctx, drv):
@@ -95,11 +97,11 @@ def test_unknown_opcode_gets_an_error_acknowledge():
     simulate(mach, tb)
     assert seen["err"] == ([0xFF00007E], mach.timing.unknown())
     assert seen["zero"] == [0xFF000000]
-    assert seen["info"] == mach.protocol.expected_info()
+    assert seen["info"] == Protocol(mach.design).expected_info()
 
 
 def test_busy_and_done():
-    mach = Machine(machine_config("4x2x2"), 1)
+    mach = Machine(Design(machine_config("4x2x2"), 1))
     trace = []
 
     async def tb(ctx, drv):
@@ -122,7 +124,7 @@ def test_busy_and_done():
 
 
 def test_cycle_counter_counts_cycles_since_reset():
-    mach = Machine(machine_config("2x2x2"), 2)
+    mach = Machine(Design(machine_config("2x2x2"), 2))
     seen = []
 
     async def tb(ctx, drv):
@@ -142,7 +144,7 @@ def test_zero_step_burst_and_outputs_cleared():
     cfg = cfg.replace(input_cells=[(x, y, z) for z in range(4) for y in range(4) for x in range(4)],
                       channels=[[(x, y, 2) for y in range(4) for x in range(4)]])
     segs = random_chromosomes(cfg, 1, 9, seed_probability=0.5)[0]
-    mach = Machine(cfg, 4)
+    mach = Machine(Design(cfg, 4))
     seen = {}
 
     async def tb(ctx, drv):
@@ -164,7 +166,7 @@ def test_zero_step_burst_and_outputs_cleared():
 
 def test_status_grown_flag_and_growing_a_zero_genotype():
     cfg = machine_config("4x4x2", "codi-1bit")
-    mach = Machine(cfg, 2)
+    mach = Machine(Design(cfg, 2))
     seen = []
 
     async def tb(ctx, drv):
@@ -177,6 +179,6 @@ def test_status_grown_flag_and_growing_a_zero_genotype():
 
     simulate(mach, tb)
     assert (seen[0].grown, seen[0].ticks) == (False, 0)
-    assert seen[1] == proto.GrowResult(4, True)          # one whole period of 4 ticks
+    assert seen[1] == GrowResult(4, True)          # one whole period of 4 ticks
     assert (seen[2].ticks, seen[2].stable, seen[2].grown) == (4, True, True)
     assert seen[3].grown is False

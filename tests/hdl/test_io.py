@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from emulator import MachineConfig
+from machine import MachineConfig
 from hdl.io import io_table
 
 from gateware_check import check_machine, chromosomes_for

@@ -3,7 +3,7 @@
 For random chromosomes: LOAD_GENOTYPE, GROW (ticks, stability and the whole phenotype),
 STATUS, READ_PHENOTYPE, then bursts of signaling steps with changing random drives (at least
 30 steps per chromosome); after every command the whole phenotype memory and (READ_OUTPUTS)
-the channel sums are compared, and every command's cycle count with ``emulator.timing``
+the channel sums are compared, and every command's cycle count with ``machine.timing``
 (``done`` must rise exactly in the predicted cycle).  See ``gateware_check.check_machine``.
 
 The default run uses fixed seeds (a few minutes); ``-m slow`` runs at least 1000 random
@@ -15,13 +15,15 @@ import zlib
 import numpy as np
 import pytest
 
-from emulator import MachineConfig
-from emulator.errors import ChromosomeError, ConfigError
-from emulator.presets import get_preset
-from hdl.machine import Machine, face_centre_io, machine_config
-from hdl.protocol import Protocol
+from machine import MachineConfig
+from machine.errors import ChromosomeError, ConfigError
+from machine.presets import get_preset
+from hdl.machine import Machine
+from machine import face_centre_io, machine_config
+from host.device.protocol import Protocol
 
 from gateware_check import check_machine, chromosomes_for, make_config
+from machine import Design
 
 CUSTOM = get_preset("codi-1bit").replace(
     name="custom", wrap_y=False, growth_schedule=((True, False), (False, True)),
@@ -74,18 +76,18 @@ def test_machine_activity_is_nontrivial():
 def test_lanes_must_divide_x():
     cfg = MachineConfig("6x4x2")
     with pytest.raises(ConfigError, match=r"lanes \(4\) must divide the box's X size \(6\)"):
-        Machine(cfg, 4)
+        Machine(Design(cfg, 4))
 
 
 @pytest.mark.parametrize("lanes", [0, -1, 1.5, True, "2"])
 def test_lanes_must_be_a_positive_integer(lanes):
     with pytest.raises(ConfigError, match="lanes must be a positive integer"):
-        Machine(MachineConfig("4x4x4"), lanes)
+        Machine(Design(MachineConfig("4x4x4"), lanes))
 
 
 def test_config_must_be_a_machine_config():
-    with pytest.raises(ConfigError, match="config must be an emulator.MachineConfig, not dict"):
-        Machine({"size": "4x4x4"}, 1)
+    with pytest.raises(ConfigError, match="config must be a MachineConfig, not dict"):
+        Machine(Design({"size": "4x4x4"}, 1))
 
 
 def test_size_zero_unknown_preset_and_outside_cell_are_refused():
@@ -98,7 +100,7 @@ def test_size_zero_unknown_preset_and_outside_cell_are_refused():
 
 
 def test_chromosome_of_the_wrong_size_is_refused_at_load():
-    proto = Protocol(machine_config("4x4x4"), 2)
+    proto = Protocol(Design(machine_config("4x4x4"), 2))
     with pytest.raises(ChromosomeError, match="chromosome has 63 segments but the 4x4x4 box has 64 cells"):
         proto.load_genotype(np.zeros(63, np.uint16))
     with pytest.raises(ChromosomeError, match="wider than the segment width of 7 bits"):
@@ -113,19 +115,19 @@ def test_too_large_channel_is_refused():
     assert channel_bits(ok) == 32
     cfg = ok.replace(channels=[cells[:32769]])
     with pytest.raises(ConfigError, match=r"channels\[0\] has 32769 cells; a channel may have at most 32768"):
-        Machine(cfg, 1)
+        Machine(Design(cfg, 1))
 
 
 def test_machine_elaborates_once():
     from amaranth import Fragment
-    m = Machine(machine_config("2x2x2"), 1)
+    m = Machine(Design(machine_config("2x2x2"), 1))
     Fragment.get(m, None)
     with pytest.raises(RuntimeError, match="a Machine elaborates once"):
         Fragment.get(m, None)
 
 
 def test_machine_parameters_are_read_only():
-    m = Machine(machine_config("4x2x2"), 2)
+    m = Machine(Design(machine_config("4x2x2"), 2))
     from amaranth import Fragment
     Fragment.get(m, None)
     assert m.lanes == 2 and m.words == 8 and m.config.size == (4, 2, 2)

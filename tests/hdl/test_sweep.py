@@ -6,16 +6,17 @@
 - Growth with ``max_growth_ticks = t`` stops after exactly ``t`` ticks; the phenotype must
   equal tick ``t`` of ``reference_grow``'s history (seed initialisation on tick 0, every
   growth-schedule phase, the change detection when it stops early).
-- A pass takes exactly ``emulator.timing.Timing.pass_period`` cycles.
+- A pass takes exactly ``machine.timing.Timing.pass_period`` cycles.
 """
 
 import numpy as np
 import pytest
 
-from emulator import MachineConfig, Phenotype, random_chromosomes
+from machine import MachineConfig, Phenotype, random_chromosomes
 from emulator.local_rule import reference_grow, reference_signal_step
 from hdl.machine import Machine
-from hdl.sim import peek_phenotype, simulate
+from host.device.sim_driver import peek_phenotype, simulate
+from machine import Design
 
 GEOMETRIES = [
     ((4, 3, 2), "cho-song", 1),
@@ -43,7 +44,7 @@ def test_signal_passes_from_random_states(size, preset, lanes):
     X, Y, Z = size
     cells = [(x, y, z) for z in range(Z) for y in range(Y) for x in range(X)]
     cfg = MachineConfig(size, preset, input_cells=cells, channels=[cells[::3]], drive_max=15)
-    mach = Machine(cfg, lanes)
+    mach = Machine(Design(cfg, lanes))
     ab = cfg.preset.acc_bits
     cases = []
     for _ in range(2):
@@ -89,7 +90,7 @@ def test_growth_tick_by_tick(size, preset, lanes):
     errors = []
     for t in (1, 2, 3, ticks):
         cfg = base.replace(max_growth_ticks=t)
-        mach = Machine(cfg, lanes)
+        mach = Machine(Design(cfg, lanes))
 
         async def tb(ctx, drv):
             await drv.load_genotype(ctx, segs[0])
@@ -110,7 +111,7 @@ def test_growth_tick_by_tick(size, preset, lanes):
 
 def test_pass_period_between_passes():
     cfg = MachineConfig((4, 2, 2), "cho-song")
-    mach = Machine(cfg, 2)
+    mach = Machine(Design(cfg, 2))
     seen = {}
 
     async def tb(ctx, drv):

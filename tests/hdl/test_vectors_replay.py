@@ -4,7 +4,7 @@ Each case runs on the machine built for its configuration, with one lane and wit
 largest lane count up to 4 that divides X: LOAD_GENOTYPE, GROW (the phenotype memory is
 compared with the case after every growth tick, and the ticks and stability at the end),
 then the case's bursts (the memory after every signaling step, the channel sums after every
-burst); every command's cycle count is checked against ``emulator.timing``.
+burst); every command's cycle count is checked against ``machine.timing``.
 """
 
 import os
@@ -14,9 +14,10 @@ import pytest
 
 from emulator.vectors import load_vectors
 from hdl.machine import Machine
-from hdl.sim import peek_phenotype, simulate
+from host.device.sim_driver import peek_phenotype, simulate
+from machine import Design
+from repo_paths import VECTORS
 
-VECTORS = os.path.join(os.path.dirname(__file__), "..", "..", "sim_vectors")
 CASES = load_vectors(VECTORS)
 
 
@@ -36,7 +37,7 @@ def test_the_vector_set_is_there():
 @pytest.mark.parametrize("case,lanes", PARAMS, ids=[f"{c.name}-L{l}" for c, l in PARAMS])
 def test_vector_case_replays_on_the_gateware(case, lanes):
     cfg = case.config
-    mach = Machine(cfg, lanes)
+    mach = Machine(Design(cfg, lanes))
     tm = mach.timing
     problems = []
     seen = {"tick": 0, "step": 0}
@@ -60,13 +61,13 @@ def test_vector_case_replays_on_the_gateware(case, lanes):
         r = await drv.load_genotype(ctx, case.segments)
         if r.cycles != tm.load_genotype():
             problems.append(f"LOAD_GENOTYPE took {r.cycles} cycles")
-        r = await drv.run(ctx, mach.protocol.grow(), watch=(mach.pass_done, after_tick))
+        r = await drv.run(ctx, drv.protocol.grow(), watch=(mach.pass_done, after_tick))
         if (r.result.ticks, r.result.stable) != (case.ticks, case.stable):
             problems.append(f"GROW gave {r.result}, the case {case.ticks} ticks, stable={case.stable}")
         if r.cycles != tm.grow(case.ticks):
             problems.append(f"GROW took {r.cycles} cycles, model {tm.grow(case.ticks)}")
         for b, burst in enumerate(case.bursts):
-            r = await drv.run(ctx, mach.protocol.signal(burst.drives, burst.steps),
+            r = await drv.run(ctx, drv.protocol.signal(burst.drives, burst.steps),
                               watch=(mach.pass_done, after_step))
             if r.cycles != tm.signal(burst.steps):
                 problems.append(f"burst {b}: SIGNAL took {r.cycles} cycles, model {tm.signal(burst.steps)}")

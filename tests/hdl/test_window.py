@@ -10,7 +10,7 @@ import pytest
 from amaranth import Fragment, Module
 from amaranth.sim import Simulator
 
-from emulator.geometry import Box
+from machine.geometry import Box
 from hdl.cell import state_layout
 from hdl.window import DelayLine, Window, window_taps
 

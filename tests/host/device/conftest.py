@@ -1,15 +1,7 @@
-import os
-import sys
-
 import numpy as np
 import pytest
 
-# make the helper module (protocol_checks) importable whatever pytest's import mode
-_here = os.path.dirname(os.path.abspath(__file__))
-if _here not in sys.path:
-    sys.path.insert(0, _here)
-
-from emulator import MachineConfig, random_chromosomes
+from machine import MachineConfig, random_chromosomes
 
 
 @pytest.fixture(scope="session")

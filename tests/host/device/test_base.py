@@ -5,10 +5,11 @@ Verilated Verilog."""
 import numpy as np
 import pytest
 
-from emulator import random_chromosomes
-from host.brain_interface import InterfaceParams, BrainInterface
-from host.device import DeviceBackend, default_lanes
-from host.episode import EpisodeParams, evaluate
+from machine import random_chromosomes
+from host.robot.interface import InterfaceParams, BrainInterface
+from host.device import DeviceBackend
+from machine import default_lanes
+from host.robot.episode import EpisodeParams, evaluate
 
 # a 5x5x5 box with the paper's layout scaled down (input squares 1, 2, 3 on each side face)
 IFACE = InterfaceParams(size=(5, 5, 5), region_sizes=(1, 2, 3), burst_steps=8)
@@ -61,5 +62,5 @@ def test_gateware_simulation_gives_the_emulator_run(population, emulator_runs):
 
 
 def test_default_lanes():
-    from emulator import MachineConfig
+    from machine import MachineConfig
     assert [default_lanes(MachineConfig((x, 2, 2))) for x in (8, 6, 5, 12)] == [4, 2, 1, 4]

@@ -2,10 +2,11 @@
 
 from host.device import open_device
 from protocol_checks import check_device_against_golden
+from machine import Design
 
 
 def test_sim_device_matches_the_golden_model(small_config, small_population):
-    dev = open_device("sim", small_config, 3, lanes=2)
+    dev = open_device("sim", Design.of(small_config, 2), 3)
     try:
         info = dev.info()                      # every machine describes this configuration
         assert len(info) == 3

@@ -1,0 +1,64 @@
+"""Command-line options shared by ``cbm verilog`` and ``cbm simulate``.
+
+The machine's configuration on the command line: ``--preset``, ``--lanes``,
+``--max-growth-ticks``, ``--drive-max`` and the I/O layout.  By default the input cells are
+the centres of the four side faces and the two output channels the centres of the top and
+bottom faces (``hdl.machine.face_centre_io``); ``--input X,Y,Z`` (repeatable) and
+``--channel X,Y,Z[;X,Y,Z...]`` (repeatable, one channel each) replace them.  Every bad
+value is a ``ConfigError`` (``cbm`` prints it as one line and exits 2).
+"""
+
+import re
+
+from machine.errors import ConfigError
+
+from machine import machine_config
+
+__all__ = ["add_machine_options", "config_from_args", "parse_cell", "parse_lanes"]
+
+
+def add_machine_options(p, size_default="8x8x8", preset_default="cho-song",
+                        lanes_help="cells updated per clock; must divide X (default 1)"):
+    if size_default is not None:
+        p.add_argument("--size", default=size_default, help=f"box size XxYxZ (default {size_default})")
+    p.add_argument("--preset", default=preset_default,
+                   help=f"rule preset: cho-song or codi-1bit (default {preset_default or 'the chromosome file'})")
+    p.add_argument("--lanes", default="1", help=lanes_help)
+    p.add_argument("--max-growth-ticks", default="256", help="growth tick limit (default 256)")
+    p.add_argument("--drive-max", default="15", help="largest input drive (default 15)")
+    p.add_argument("--input", action="append", default=None, metavar="X,Y,Z",
+                   help="an input cell (repeat for several; default: the four side-face centres)")
+    p.add_argument("--channel", action="append", default=None, metavar="X,Y,Z[;X,Y,Z...]",
+                   help="an output channel's cells (repeat for several; default: the centres of "
+                        "the top and bottom faces)")
+
+
+def _int_option(value, name):
+    try:
+        return int(str(value).strip())
+    except ValueError:
+        raise ConfigError(f"{name} must be an integer, not {value!r}") from None
+
+
+def parse_lanes(value):
+    return _int_option(value, "lanes")
+
+
+def parse_cell(text, name="--input"):
+    m = re.fullmatch(r"\s*(-?\d+)\s*,\s*(-?\d+)\s*,\s*(-?\d+)\s*", text)
+    if not m:
+        raise ConfigError(f"{name} must look like X,Y,Z, not {text!r}")
+    return tuple(int(v) for v in m.groups())
+
+
+def config_from_args(args, size):
+    """The ``MachineConfig`` the options describe, for a box of ``size``."""
+    inputs = None if args.input is None else [parse_cell(t) for t in args.input]
+    channels = names = None
+    if args.channel is not None:
+        channels = [[parse_cell(c, "--channel") for c in t.split(";") if c.strip()]
+                    for t in args.channel]
+    return machine_config(size, args.preset,
+                          max_growth_ticks=_int_option(args.max_growth_ticks, "max_growth_ticks"),
+                          drive_max=_int_option(args.drive_max, "drive_max"),
+                          input_cells=inputs, channels=channels, channel_names=names)

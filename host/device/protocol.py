@@ -1,0 +1,154 @@
+"""The host side of the machine's protocol: commands encoded, responses decoded.
+
+``Protocol(design)`` builds ``Request`` objects for a machine built for a ``machine.Design``:
+the words to send, the number of response words to expect and a ``decode`` for the packet.
+It is transport-free, so every back end (golden model, Amaranth simulation, Verilator)
+drives the same encoding of the wire format in ``hdl.protocol``.
+"""
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from hdl.protocol import (GROWN_BIT, INFO_WORDS, MAX_STEPS, OP_GROW, OP_INFO, OP_LOAD_GENOTYPE,
+                          OP_READ_OUTPUTS, OP_READ_PHENOTYPE, OP_SIGNAL, OP_STATUS,
+                          OP_WRITE_PHENOTYPE, STABLE_BIT, STATUS_WORDS, command_word, info_words,
+                          split_word)
+from machine.checks import check_int
+from machine.chromosome import validate_segments
+from machine.config import check_drives
+from machine.design import Design
+from machine.errors import CbmError, ConfigError, InputError
+from machine.phenotype import word_bits
+
+__all__ = ["ProtocolError", "GrowResult", "Status", "Request", "Protocol"]
+
+
+class ProtocolError(CbmError):
+    """A response packet that does not answer the request (wrong length or acknowledge)."""
+
+
+@dataclass(frozen=True)
+class GrowResult:
+    ticks: int
+    stable: bool
+
+
+@dataclass(frozen=True)
+class Status:
+    #: ticks the last GROW took, and whether it reached a fixed point
+    ticks: int
+    stable: bool
+    #: a GROW has completed since the last LOAD_GENOTYPE
+    grown: bool
+    #: the machine's cycle counter when the STATUS command was accepted
+    cycles: int
+
+
+@dataclass
+class Request:
+    """One command: the words to send and how to read its response packet."""
+
+    name: str
+    opcode: int
+    words: list
+    #: response words including the final acknowledge
+    n_response: int
+    _decode: Callable = None
+
+    def decode(self, packet):
+        """The command's result from its response packet (a list of 32-bit words)."""
+        packet = [int(w) for w in packet]
+        if len(packet) != self.n_response:
+            raise ProtocolError(f"{self.name}: expected {self.n_response} response words, "
+                                f"got {len(packet)}")
+        op, result = split_word(packet[-1])
+        if op != self.opcode:
+            raise ProtocolError(f"{self.name}: acknowledge opcode {op:#04x}, expected "
+                                f"{self.opcode:#04x}")
+        return self._decode(packet[:-1], result) if self._decode else result
+
+
+def _signed32(v):
+    v &= 0xFFFFFFFF
+    return v - (1 << 32) if v >> 31 else v
+
+
+class Protocol:
+    """Encode commands and decode responses for a machine of a given configuration."""
+
+    def __init__(self, design):
+        if not isinstance(design, Design):
+            raise ConfigError(f"the protocol needs a machine.Design, not {type(design).__name__}")
+        self._design = design
+        self._config = design.config
+
+    design = property(lambda self: self._design)
+    config = property(lambda self: self._config)
+    lanes = property(lambda self: self._design.lanes)
+
+    def info(self):
+        def dec(words, _):
+            return list(words)
+        return Request("info", OP_INFO, [command_word(OP_INFO)], INFO_WORDS + 1, dec)
+
+    def status(self):
+        def dec(words, _):
+            w0, lo, hi = words
+            return Status(ticks=w0 & 0xFFFF, stable=bool(w0 >> STABLE_BIT & 1),
+                          grown=bool(w0 >> GROWN_BIT & 1), cycles=lo | (hi & 0xFFFF) << 32)
+        return Request("status", OP_STATUS, [command_word(OP_STATUS)], STATUS_WORDS + 1, dec)
+
+    def load_genotype(self, segments):
+        """Load a chromosome (``(N,)`` segments, raster order)."""
+        segs = validate_segments(segments, self._config, batched=False)
+        return Request("load_genotype", OP_LOAD_GENOTYPE,
+                       [command_word(OP_LOAD_GENOTYPE)] + [int(v) for v in segs], 1)
+
+    def write_phenotype(self, words):
+        """Overwrite the phenotype memory with ``(N,)`` packed state words."""
+        w = np.asarray(words)
+        bits = word_bits(self._config.preset.acc_bits)
+        if w.shape != (self._config.n_cells,) or not np.issubdtype(w.dtype, np.integer):
+            raise InputError(f"phenotype must be {self._config.n_cells} integer state words, "
+                             f"not an array of shape {w.shape}")
+        if w.size and (w.min() < 0 or w.max() >= (1 << bits)):
+            raise InputError(f"phenotype state words must be {bits}-bit values")
+        return Request("write_phenotype", OP_WRITE_PHENOTYPE,
+                       [command_word(OP_WRITE_PHENOTYPE)] + [int(v) for v in w], 1)
+
+    def read_phenotype(self):
+        """Read the phenotype: ``(N,)`` uint16 packed state words (``Phenotype.from_words``)."""
+        def dec(words, _):
+            return np.array(words, np.uint16)
+        return Request("read_phenotype", OP_READ_PHENOTYPE, [command_word(OP_READ_PHENOTYPE)],
+                       self._config.n_cells + 1, dec)
+
+    def grow(self):
+        """Grow from the loaded genotype: ``GrowResult(ticks, stable)``."""
+        def dec(_, result):
+            return GrowResult(ticks=result & 0xFFFF, stable=bool(result >> STABLE_BIT & 1))
+        return Request("grow", OP_GROW, [command_word(OP_GROW)], 1, dec)
+
+    def signal(self, drives, steps):
+        """A burst of ``steps`` signaling steps with ``drives`` (one per input cell)."""
+        steps = check_int(steps, "burst steps", 0, MAX_STEPS, InputError)
+        d = check_drives(self._config, drives, 1)[0]
+        return Request("signal", OP_SIGNAL, [command_word(OP_SIGNAL, int(steps))]
+                       + [int(v) for v in d], 1)
+
+    def read_outputs(self):
+        """The channel sums of the last burst: ``(n_channels,)`` int64."""
+        def dec(words, _):
+            return np.array([_signed32(w) for w in words], np.int64)
+        return Request("read_outputs", OP_READ_OUTPUTS, [command_word(OP_READ_OUTPUTS)],
+                       self._config.n_channels + 1, dec)
+
+    def raw(self, opcode, arg=0, data=(), n_response=1, ack_opcode=None):
+        """Any command word (for tests of the machine's answer to an unknown opcode)."""
+        return Request(f"raw {opcode:#04x}", opcode if ack_opcode is None else ack_opcode,
+                       [command_word(opcode, arg)] + list(data), n_response)
+
+    def expected_info(self):
+        return info_words(self._design)

@@ -1,0 +1,64 @@
+"""The device registry: names, descriptions, and opening a device for a ``machine.Design``.
+
+``DeviceBackend`` plugs a named device into the robot loop (``host.robot.episode``): its
+``grow(config, segments)`` opens a device of one module per chromosome, grows them and
+returns ``DeviceModules``.
+"""
+
+from machine.design import Design
+from machine.errors import ConfigError
+from machine.chromosome import validate_segments
+
+from .base import DeviceModules
+
+__all__ = ["DEVICES", "open_device", "check_device", "DeviceBackend", "get_backend"]
+
+#: device name -> one-line description
+DEVICES = {
+    "emulator": "the numpy golden model (fast, batched)",
+    "sim": "the gateware in Amaranth's simulator (slow; small boxes)",
+    "verilator": "the generated Verilog compiled with Verilator",
+}
+
+
+def check_device(name):
+    """``name`` if it is a known device, else a ``ConfigError`` listing the devices."""
+    if name not in DEVICES:
+        raise ConfigError(f"unknown device {name!r}; devices: {', '.join(DEVICES)}")
+    return name
+
+
+def open_device(name, design: Design, n_modules, **options):
+    """A device of ``n_modules`` machines built for ``design``."""
+    check_device(name)
+    if name == "emulator":
+        from .emulator import EmulatorDevice
+        return EmulatorDevice(design, n_modules, **options)
+    if name == "sim":
+        from .sim import SimDevice
+        return SimDevice(design, n_modules, **options)
+    from .verilator import VerilatorDevice
+    return VerilatorDevice(design, n_modules, **options)
+
+
+class DeviceBackend:
+    """The robot loop's CoDi back end on a named device.
+
+    ``lanes`` (None: ``machine.default_lanes``) fixes the ``Design`` the device is opened
+    for once the interface's configuration is known, in ``grow``.
+    """
+
+    def __init__(self, name="emulator", lanes=None, **options):
+        self.name = check_device(name)
+        self.lanes = lanes
+        self.options = options
+
+    def grow(self, config, segments):
+        segments = validate_segments(segments, config, batched=True)
+        dev = open_device(self.name, Design.of(config, self.lanes), segments.shape[0], **self.options)
+        return DeviceModules.grow(dev, segments)
+
+
+def get_backend(name="emulator", lanes=None, **options):
+    """The robot loop's back end for a device name (unknown names are refused)."""
+    return DeviceBackend(name, lanes, **options)

@@ -1,0 +1,108 @@
+"""The genetic algorithm of Cho & Song (2000), with its open details as parameters.
+
+One generation: rank the population by fitness; the better half are the parents; the new
+population is the parents copied to fill the population; random pairs exchange their
+tails by one-point crossover at a segment boundary (the same cut in both, so lengths
+stay equal); mutation replaces whole segments by fresh random ones.  With elitism the best
+``elites`` individuals pass unchanged (they are still re-evaluated, with fresh sensor noise,
+so the best fitness can drop as in the paper's Fig. 9).
+
+Every random choice comes from a generator seeded by ``(run seed, generation)``, so a run
+resumed from a checkpoint continues exactly as the uninterrupted run.
+"""
+
+from dataclasses import dataclass, asdict
+
+import numpy as np
+
+from machine.chromosome import random_chromosomes
+from machine.config import MachineConfig
+from machine.errors import ConfigError
+from machine.checks import known_fields
+from machine.checks import check_int
+
+__all__ = ["GAParams", "next_generation", "initial_population", "generation_rng"]
+
+
+@dataclass(frozen=True)
+class GAParams:
+    """GA settings; the defaults are the paper's where it gives them (see docs/evolution.md)."""
+
+    population: int = 100
+    #: fraction of the population (best first) that becomes parents: the paper's "better half"
+    parent_fraction: float = 0.5
+    #: probability that a pair exchanges tails
+    crossover_rate: float = 1.0
+    #: per-segment probability of being replaced by a random segment
+    mutation_rate: float = 0.002
+    #: best individuals copied unchanged into the next generation
+    elites: int = 1
+
+    def __post_init__(self):
+        def bad(name, what):
+            raise ConfigError(f"{name} must be {what}, not {getattr(self, name)!r}")
+        check_int(self.population, "population", lo=2)
+        if not isinstance(self.parent_fraction, (int, float)) or not 0 < self.parent_fraction <= 1:
+            bad("parent_fraction", "a fraction in (0, 1]")
+        if max(1, round(self.population * self.parent_fraction)) < 1:
+            bad("parent_fraction", "large enough to give one parent")
+        for name in ("crossover_rate", "mutation_rate"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not 0 <= v <= 1:
+                bad(name, "a probability in [0, 1]")
+        check_int(self.elites, "elites", 0, self.population - 1)
+
+    @property
+    def n_parents(self):
+        return max(1, int(round(self.population * self.parent_fraction)))
+
+    def to_dict(self):
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d):
+        return cls(**known_fields(cls, d, "GA"))
+
+
+def generation_rng(seed, generation, stream=0):
+    """The generator for one generation's GA operators (stream 0) or other uses."""
+    return np.random.default_rng([int(seed), int(generation), int(stream)])
+
+
+def initial_population(config: MachineConfig, params: GAParams, seed):
+    """Generation 0: random chromosomes with the preset's probabilities."""
+    return random_chromosomes(config, params.population, generation_rng(seed, 0, 1))
+
+
+def _rank(fitness):
+    """Indices best first; ties keep the lower index first (deterministic)."""
+    return np.argsort(-np.asarray(fitness, np.float64), kind="stable")
+
+
+def next_generation(config: MachineConfig, params: GAParams, population, fitness, seed, generation):
+    """The population of generation ``generation + 1`` from generation ``generation``."""
+    population = np.asarray(population)
+    P, N = population.shape
+    if P != params.population or len(fitness) != P:
+        raise ConfigError(f"population has {P} individuals, the GA expects {params.population}")
+    rng = generation_rng(seed, generation + 1, 0)
+    order = _rank(fitness)
+    parents = population[order[:params.n_parents]]
+    E = params.elites
+    n_child = P - E
+    children = parents[np.arange(n_child) % len(parents)].copy()
+    perm = rng.permutation(n_child)
+    cross = rng.random(n_child // 2) < params.crossover_rate
+    cuts = rng.integers(1, N, size=n_child // 2) if N > 1 else np.zeros(n_child // 2, np.int64)
+    for k in range(n_child // 2):
+        if cross[k] and N > 1:
+            a, b = perm[2 * k], perm[2 * k + 1]
+            c = cuts[k]
+            tail = children[a, c:].copy()
+            children[a, c:] = children[b, c:]
+            children[b, c:] = tail
+    mutate = rng.random((n_child, N)) < params.mutation_rate
+    if mutate.any():
+        fresh = random_chromosomes(config, n_child, rng)
+        children[mutate] = fresh[mutate]
+    return np.concatenate([population[order[:E]], children]).astype(np.uint16)

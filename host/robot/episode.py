@@ -1,0 +1,223 @@
+"""The batched evaluation loop: a population of chromosomes, one robot each, one world.
+
+``evaluate`` grows every module, then repeats, for at most ``max_samples`` sensor samples:
+sense -> drives -> one burst of signaling -> motor commands -> move (crash test) -> fitness.
+A robot that crashes or completes a lap leaves the batch (its module too, with the modules'
+``select``), so the cost per sample falls as the run goes on.
+
+A robot's result depends only on its chromosome, the world, the parameters and its own seed:
+never on the other robots of the batch, their order or their number.  The CoDi machine is
+reached only through a *backend* with ``grow(config, segments) -> modules`` whose modules
+have ``ticks``, ``stable``, ``phenotype``, ``neurons``, ``burst(drives, steps)`` and
+``select(keep)``; ``host.device`` provides one for every device
+(``DeviceBackend("emulator" | "sim" | "verilator")``), all giving the same channel sums;
+``DeviceBackend("emulator")`` (the golden model) is the default.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from machine import validate_segments
+from machine.errors import ConfigError, InputError
+from host.robot.interface import InterfaceParams, BrainInterface
+from host.device import DeviceBackend
+from .fitness import ClockwiseProgress
+from machine.checks import known_fields
+from host.robot.khepera import RobotParams, RobotBatch
+from .sensors import N_SENSORS
+from .world import load_world
+from machine.checks import check_int
+
+__all__ = ["EpisodeParams", "Trace", "EpisodeResult",
+           "evaluate", "DEFAULT_MAX_SAMPLES"]
+
+#: 4000 samples = 400 s of robot time at the default 100 ms step.  A lap of the default world
+#: along the corridor's middle is about 2.8 m, about 700 samples at full speed (4 mm a
+#: sample), so the limit leaves room for a lap at under a fifth of full speed on average.
+DEFAULT_MAX_SAMPLES = 4000
+
+
+@dataclass(frozen=True)
+class EpisodeParams:
+    """Everything about an evaluation besides the world, the chromosomes and the seeds."""
+
+    interface: InterfaceParams = field(default_factory=InterfaceParams)
+    robot: RobotParams = field(default_factory=RobotParams)
+    max_samples: int = DEFAULT_MAX_SAMPLES
+
+    def __post_init__(self):
+        if not isinstance(self.interface, InterfaceParams):
+            raise ConfigError("episode parameter interface must be InterfaceParams")
+        if not isinstance(self.robot, RobotParams):
+            raise ConfigError("episode parameter robot must be RobotParams")
+        object.__setattr__(self, "max_samples",
+                           check_int(self.max_samples, "episode parameter max_samples", 1, 10_000_000))
+
+    def to_dict(self):
+        return {"interface": self.interface.to_dict(), "robot": self.robot.to_dict(),
+                "max_samples": self.max_samples}
+
+    @classmethod
+    def from_dict(cls, d):
+        d = known_fields(cls, d, "episode")
+        return cls(InterfaceParams.from_dict(d.get("interface", {})),
+                   RobotParams.from_dict(d.get("robot", {})),
+                   d.get("max_samples", DEFAULT_MAX_SAMPLES))
+
+
+@dataclass
+class Trace:
+    """Everything one robot did, sample by sample (T samples)."""
+
+    robot: int                   # index of the robot in the population
+    poses: np.ndarray            # (T + 1, 3): the start, then the pose after each sample
+    sensors: np.ndarray          # (T, 8) IR values read at poses[k]
+    inputs: np.ndarray           # (T, n_sensors) scaled activations 1..32
+    channel_sums: np.ndarray     # (T, 2) left, right
+    motors: np.ndarray           # (T, 2) left, right motor commands
+    fitness: np.ndarray          # (T,) fitness after each sample
+    sensor_ids: tuple = (0, 2, 3, 5)
+    #: the robot's grown module (a one-module ``Phenotype``), as its device grew it
+    module: object = None
+
+    def to_dict(self):
+        samples = []
+        for k in range(self.sensors.shape[0]):
+            x, y, h = self.poses[k].tolist()
+            samples.append({"sample": k, "x": x, "y": y, "heading_deg": math.degrees(h),
+                            "sensors": self.sensors[k].tolist(), "inputs": self.inputs[k].tolist(),
+                            "channel_sums": self.channel_sums[k].tolist(),
+                            "motors": self.motors[k].tolist(), "fitness": float(self.fitness[k])})
+        x, y, h = self.poses[-1].tolist()
+        return {"robot": self.robot, "input_sensors": list(self.sensor_ids),
+                "final_pose": {"x": x, "y": y, "heading_deg": math.degrees(h)}, "samples": samples}
+
+
+@dataclass
+class EpisodeResult:
+    """Per-robot outcome of ``evaluate`` (arrays over the population, in its order)."""
+
+    fitness: np.ndarray          # (B,) float in [0, 1]
+    lap: np.ndarray              # (B,) bool: went once round (fitness 1.0)
+    crashed: np.ndarray          # (B,) bool: touched a wall and stopped
+    samples: np.ndarray          # (B,) sensor samples used
+    final_pose: np.ndarray       # (B, 3) x, y, heading where the robot stopped
+    growth_ticks: np.ndarray     # (B,) growth ticks each module took
+    growth_stable: np.ndarray    # (B,) whether growth reached a fixed point
+    neurons: np.ndarray          # (B,) neurons in each grown module
+    trace: Trace = None
+
+
+class _Recorder:
+    """Collects one robot's samples while it is in the batch."""
+
+    def __init__(self, robot, start):
+        self.robot = robot
+        self.poses = [np.array(start, np.float64)]
+        self.rows = {k: [] for k in ("sensors", "inputs", "channel_sums", "motors", "fitness")}
+
+    def add(self, i, sensors, inputs, sums, motors, robots, fitness):
+        r = self.rows
+        r["sensors"].append(sensors[i].copy())
+        r["inputs"].append(inputs[i].copy())
+        r["channel_sums"].append(sums[i].copy())
+        r["motors"].append(motors[i].copy())
+        r["fitness"].append(float(fitness[i]))
+        self.poses.append(np.array([robots.x[i], robots.y[i], robots.theta[i]]))
+
+    def trace(self, sensor_ids, module):
+        r = self.rows
+
+        def arr(rows, width, dtype):
+            return np.array(rows, dtype).reshape(-1, width)
+        return Trace(self.robot, np.array(self.poses), arr(r["sensors"], N_SENSORS, np.int64),
+                     arr(r["inputs"], len(sensor_ids), np.int64), arr(r["channel_sums"], 2, np.int64),
+                     arr(r["motors"], 2, np.int64), np.array(r["fitness"], np.float64),
+                     tuple(sensor_ids), module)
+
+
+def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, backend=None,
+             trace_robot=None) -> EpisodeResult:
+    """Run one robot per chromosome in ``world`` and score it.
+
+    segments: ``(B, N)`` chromosomes for ``params.interface``'s box and preset.
+    world: a ``World``, a packaged world's name or a path (default: the default world).
+    seeds: one seed per robot (int or ``numpy.random.SeedSequence``), for its noise.
+    params: ``EpisodeParams`` (interface, robot, max_samples).
+    backend: the CoDi back end (default ``DeviceBackend("emulator")``).
+    trace_robot: index of one robot whose run is recorded in ``result.trace``.
+    """
+    params = params or EpisodeParams()
+    world = load_world(world)
+    iface = BrainInterface(params.interface)
+    cfg = iface.config
+    segments = validate_segments(segments, cfg, batched=True)
+    B = segments.shape[0]
+    if seeds is None:
+        raise InputError("evaluate needs one seed per robot (seeds=...)")
+    seeds = list(seeds)
+    if len(seeds) != B:
+        raise InputError(f"evaluate needs one seed per robot: {B} chromosomes, {len(seeds)} seeds")
+    if trace_robot is not None and not (isinstance(trace_robot, (int, np.integer)) and 0 <= trace_robot < B):
+        raise InputError(f"trace_robot must be a robot index in 0..{B - 1}, not {trace_robot!r}")
+    backend = backend or DeviceBackend("emulator")
+
+    fitness = np.zeros(B)
+    lap = np.zeros(B, bool)
+    crashed = np.zeros(B, bool)
+    samples = np.zeros(B, np.int64)
+    final = np.zeros((B, 3))
+    if B == 0:
+        return EpisodeResult(fitness, lap, crashed, samples, final, np.zeros(0, np.int64),
+                             np.zeros(0, bool), np.zeros(0, np.int64))
+
+    modules = backend.grow(cfg, segments)
+    ticks, stable = np.asarray(modules.ticks).copy(), np.asarray(modules.stable).copy()
+    neurons = np.asarray(modules.neurons).copy()
+    module = modules.phenotype.select([trace_robot]) if trace_robot is not None else None
+    robots = RobotBatch(world, seeds, params.robot)
+    progress = ClockwiseProgress(world.centre, robots.x, robots.y)
+    active = np.arange(B)
+    rec = _Recorder(int(trace_robot), world.start) if trace_robot is not None else None
+    steps = params.interface.burst_steps
+
+    def retire(mask):
+        idx = active[mask]
+        fitness[idx] = np.where(progress.lap[mask], 1.0, progress.fitness[mask])
+        lap[idx] = progress.lap[mask]
+        crashed[idx] = robots.crashed[mask]
+        final[idx] = robots.poses[mask]
+
+    try:
+        for _ in range(params.max_samples):
+            values = robots.sense()
+            drives, scaled = iface.drives(values)
+            sums = modules.burst(drives, steps)
+            motors = iface.motor_commands(sums)
+            robots.move(motors[:, 0], motors[:, 1])
+            progress.update(robots.x, robots.y)
+            samples[active] += 1
+            if rec is not None:
+                where = np.flatnonzero(active == rec.robot)
+                if where.size:
+                    rec.add(int(where[0]), values, scaled, sums, motors, robots, progress.fitness)
+            done = robots.crashed | progress.lap
+            if done.any():
+                retire(done)
+                keep = ~done
+                active = active[keep]
+                if active.size == 0:
+                    break
+                robots = robots.select(keep)
+                modules = modules.select(keep)
+                progress = progress.select(keep)
+        if active.size:
+            retire(np.ones(active.size, bool))
+    finally:
+        close = getattr(modules, "close", None)       # hardware back ends release their machines
+        if close is not None:
+            close()
+    trace = rec.trace(params.interface.sensors, module) if rec else None
+    return EpisodeResult(fitness, lap, crashed, samples, final, ticks, stable, neurons, trace)

@@ -1,0 +1,58 @@
+"""Parameter checks shared by every layer: integers, numbers and dataclass mappings.
+
+Each check raises the caller's error class (``ConfigError`` by default) with a message that
+names the parameter, and returns the value normalised (a plain ``int`` or ``float``), so a
+fact is validated once where it enters and passed on as a value.
+"""
+
+import math
+from dataclasses import fields
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["check_int", "check_number", "known_fields"]
+
+
+def check_int(value, name, lo=None, hi=None, error=ConfigError):
+    """``value`` as an ``int`` if it is an integer (not a bool) in ``lo..hi`` (bounds optional).
+
+    Messages: "NAME must be an integer in LO..HI", "a positive integer" (``lo=1``), "a
+    non-negative integer" (``lo=0``), "an integer of at least LO", each followed by the value.
+    """
+    ok = not isinstance(value, bool) and isinstance(value, (int, np.integer)) \
+        and (lo is None or value >= lo) and (hi is None or value <= hi)
+    if not ok:
+        if lo is not None and hi is not None:
+            want = f"an integer in {lo}..{hi}"
+        elif lo == 1:
+            want = "a positive integer"
+        elif lo == 0:
+            want = "a non-negative integer"
+        elif lo is not None:
+            want = f"an integer of at least {lo}"
+        elif hi is not None:
+            want = f"an integer of at most {hi}"
+        else:
+            want = "an integer"
+        raise error(f"{name} must be {want}, not {value!r}")
+    return int(value)
+
+
+def check_number(value, name, lo, hi, error=ConfigError):
+    """``value`` as a ``float`` if it is a finite real number (not a bool) in ``lo..hi``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value) or not lo <= value <= hi:
+        raise error(f"{name} must be a number in {lo:g}..{hi:g}, not {value!r}")
+    return float(value)
+
+
+def known_fields(cls, d, kind):
+    """``d`` checked as keyword arguments of dataclass ``cls`` (``kind`` names it in errors)."""
+    if not isinstance(d, dict):
+        raise ConfigError(f"{kind} parameters must be a mapping")
+    unknown = sorted(set(d) - {f.name for f in fields(cls)})
+    if unknown:
+        raise ConfigError(f"unknown {kind} parameter {unknown[0]!r}")
+    return dict(d)

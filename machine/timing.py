@@ -1,0 +1,133 @@
+"""Timing model of the gateware (``hdl.machine.Machine``): clock cycles of every command.
+
+What is counted: for one command, the number of clock cycles from the cycle in which its
+command word is transferred on the ``cmd`` stream (``valid`` and ``ready`` both high) to the
+first cycle in which ``done`` is high, which is the first cycle its acknowledge word is
+valid on ``rsp``.  The host is assumed to stream at full rate: it offers the command's data
+words back to back from the cycle after the command word, and keeps ``rsp.ready`` high.
+A command word offered right after the previous acknowledge is accepted at once.
+
+With ``N`` cells, ``L`` lanes, ``W = N / L`` memory words and ``R = X * Y / L`` (the sweep
+window's centre delay in words), one sweep pass takes ``W + R + 4`` cycles from its start
+strobe to its last write-back: the ``W`` reads (one word per cycle, the first in the cycle
+after the strobe), then ``R`` cycles until the last word is the window's centre, plus four
+register stages (the memory's read data, the window input, the cell inputs and the
+write-back register; the write happens in the cycle of the last).  The controller starts the
+next pass in the cycle after, so passes repeat every ``pass_period = W + R + 5`` cycles.
+Then (``n_in`` input cells, ``C`` channels):
+
+==================  ===========================================================
+command             cycles
+==================  ===========================================================
+INFO                ``INFO_WORDS + 2`` (= 10)
+STATUS              ``STATUS_WORDS + 2`` (= 5)
+LOAD_GENOTYPE       ``N + 1``
+WRITE_PHENOTYPE     ``N + 1``
+READ_PHENOTYPE      ``N + 3``
+GROW                ``ticks * pass_period + 1`` (``ticks`` as ``emulator.grow`` counts)
+SIGNAL, K steps     ``n_in + 1 + K * pass_period`` for K > 0, ``n_in + 2`` for K = 0
+READ_OUTPUTS        ``C + 2``
+unknown opcode      2
+==================  ===========================================================
+
+This module is the prediction; ``tests/hdl`` check the gateware against it on every command.
+"""
+
+from .checks import check_int
+from .design import Design
+from .errors import ConfigError
+
+__all__ = ["Timing", "STATUS_WORDS", "INFO_WORDS", "PIPELINE_STAGES"]
+
+#: response lengths fixed by the host protocol (``hdl.protocol``; a test checks they agree)
+STATUS_WORDS = 3
+INFO_WORDS = 8
+#: register stages of a pass besides the W reads and the window delay R: memory read data,
+#: window input (fetch), cell inputs, write-back
+PIPELINE_STAGES = 4
+
+
+class Timing:
+    """Cycle counts of the machine built for a ``Design`` (a configuration and its lanes)."""
+
+    def __init__(self, design):
+        if not isinstance(design, Design):
+            raise ConfigError(f"timing needs a machine.Design, not {type(design).__name__}")
+        self._config = design.config
+        self._lanes = design.lanes
+
+    config = property(lambda self: self._config)
+    lanes = property(lambda self: self._lanes)
+
+    @property
+    def words(self):
+        """Memory words: ``W = N / L``."""
+        return self._config.n_cells // self._lanes
+
+    @property
+    def window_delay(self):
+        """``R = X * Y / L``: words between the newest word in the window and its centre."""
+        X, Y, _ = self._config.size
+        return X * Y // self._lanes
+
+    @property
+    def pass_cycles(self):
+        """One sweep pass, from its start strobe to the cycle of its last write-back."""
+        return self.words + self.window_delay + PIPELINE_STAGES
+
+    @property
+    def pass_period(self):
+        """Cycles between the starts of consecutive passes of one GROW or SIGNAL."""
+        return self.pass_cycles + 1
+
+    def info(self):
+        return INFO_WORDS + 2
+
+    def status(self):
+        return STATUS_WORDS + 2
+
+    def load_genotype(self):
+        return self._config.n_cells + 1
+
+    def write_phenotype(self):
+        return self._config.n_cells + 1
+
+    def read_phenotype(self):
+        return self._config.n_cells + 3
+
+    def grow(self, ticks):
+        """GROW that takes ``ticks`` growth ticks (``GrowthResult.ticks``)."""
+        ticks = _count(ticks, "ticks")
+        if ticks < 1:
+            raise ConfigError("a GROW takes at least one tick")
+        return ticks * self.pass_period + 1
+
+    def signal(self, steps):
+        """SIGNAL of ``steps`` steps (the drives are part of the command)."""
+        steps = _count(steps, "steps")
+        n_in = self._config.n_inputs
+        if steps == 0:
+            return n_in + 2
+        return n_in + 1 + steps * self.pass_period
+
+    def read_outputs(self):
+        return self._config.n_channels + 2
+
+    def unknown(self):
+        return 2
+
+    def command(self, name, **kw):
+        """Cycles of a command by its protocol name (``"grow"``, ``"signal"``, ...)."""
+        try:
+            fn = getattr(self, name)
+        except AttributeError:
+            raise ConfigError(f"unknown command {name!r}") from None
+        return fn(**kw)
+
+    def cell_updates_per_cycle(self):
+        """Cell updates per clock over a long burst: ``N / pass_period``."""
+        return self._config.n_cells / self.pass_period
+
+
+def _count(v, name):
+    return check_int(v, name, lo=0)

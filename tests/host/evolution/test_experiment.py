@@ -1,0 +1,192 @@
+"""The evolution experiment: run folders, exact resume (kill -9 included), identical results
+whatever the workers or back end, and clear refusals of bad input."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from machine import Chromosome
+from host.robot.interface import InterfaceParams
+from host.commands.cli import main as cbm
+from host.robot.episode import EpisodeParams
+from host.evolution.experiment import (EvolutionConfig, run_evolution, evaluate_population, SerialEvaluator)
+from host.evolution.ga import GAParams
+
+SMALL = ["--generations", "3", "--population", "6", "--max-samples", "120", "--seed", "5"]
+
+
+def small_config(generations=3, seed=5):
+    return EvolutionConfig(EpisodeParams(InterfaceParams(), max_samples=120), GAParams(population=6),
+                           "square", generations, seed)
+
+
+RESULT_FILES = ["config.json", "stats.jsonl", "checkpoint.npz", "best.json", "trace.json",
+                "best/gen_0000.json", "best/gen_0001.json", "best/gen_0002.json"]
+
+
+def assert_same_run(a, b):
+    for f in RESULT_FILES:
+        assert (a / f).read_bytes() == (b / f).read_bytes(), f
+    for f in ("fitness.png", "trajectory.png", "activations.png"):
+        assert (b / f).stat().st_size > 1000
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "run"
+    assert cbm(["evolve", *SMALL, "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    return out
+
+
+def test_run_folder_contents(reference_run):
+    cfg = json.loads((reference_run / "config.json").read_text())
+    assert cfg["ga"]["population"] == 6 and cfg["seed"] == 5 and cfg["generations"] == 3
+    assert cfg["world"]["name"] == "square" and cfg["episode"]["max_samples"] == 120
+    rows = [json.loads(l) for l in (reference_run / "stats.jsonl").read_text().splitlines()]
+    assert [r["generation"] for r in rows] == [0, 1, 2]
+    for r in rows:
+        assert 0 <= r["worst"] <= r["mean"] <= r["best"] <= 1
+        assert r["neurons_mean"] > 0 and "laps" in r
+    best = Chromosome.load(reference_run / "best" / "gen_0002.json")
+    assert best.segments.shape == (512,)
+    trace = json.loads((reference_run / "trace.json").read_text())
+    overall = max(rows, key=lambda r: (r["best"], r["generation"]))
+    # the replayed best individual scores exactly what it scored in its generation
+    assert trace["result"]["fitness"] == overall["best"]
+    assert trace["generation"] == overall["generation"]
+
+
+def test_same_seed_same_run(tmp_path, reference_run):
+    out = tmp_path / "again"
+    run_evolution(out, small_config(), workers=1, progress=False)
+    assert_same_run(reference_run, out)
+
+
+def test_resume_after_interruption_equals_uninterrupted(tmp_path, reference_run):
+    out = tmp_path / "run"
+    run_evolution(out, small_config(), workers=1, progress=False, stop_after=1)
+    assert len((out / "stats.jsonl").read_text().splitlines()) == 1
+    assert not (out / "best.json").exists()
+    assert cbm(["evolve", "--resume", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert_same_run(reference_run, out)
+
+
+def test_resume_after_kill_9(tmp_path, reference_run):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "host.commands.cli", "evolve", *SMALL, "--max-samples", "120",
+           "--out", str(out), "--workers", "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    stats = out / "stats.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if stats.exists() and stats.read_text().count("\n") >= 1:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert cbm(["evolve", "--resume", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert_same_run(reference_run, out)
+
+
+def test_results_do_not_depend_on_workers(tmp_path, reference_run):
+    out = tmp_path / "pool"
+    run_evolution(out, small_config(), workers=2, progress=False)
+    assert_same_run(reference_run, out)
+
+
+def test_dask_cluster_gives_the_in_process_result(tmp_path, reference_run):
+    import distributed
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        out = tmp_path / "dask"
+        assert cbm(["evolve", *SMALL, "--out", str(out), "--dask", cluster.scheduler_address,
+                    "--no-progress"]) == 0
+    assert_same_run(reference_run, out)
+
+
+def test_chunking_does_not_change_fitness():
+    cfg = small_config()
+    pop = np.random.default_rng(1).integers(0, 128, (6, 512)).astype(np.uint16)
+
+    class Three(SerialEvaluator):
+        n_workers = 3
+    a = evaluate_population(cfg, pop, 4, SerialEvaluator())
+    b = evaluate_population(cfg, pop, 4, Three())
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+
+
+# --- bad input ----------------------------------------------------------------------------
+
+def _err(capsys):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_existing_run_is_not_overwritten(reference_run, capsys):
+    before = {f: (reference_run / f).read_bytes() for f in RESULT_FILES}
+    assert cbm(["evolve", *SMALL, "--out", str(reference_run), "--no-progress"]) == 2
+    assert "already holds a run" in _err(capsys)
+    assert before == {f: (reference_run / f).read_bytes() for f in RESULT_FILES}
+
+
+def test_resume_with_other_configuration_is_refused(reference_run, capsys):
+    before = (reference_run / "stats.jsonl").read_bytes()
+    assert cbm(["evolve", "--resume", str(reference_run), "--population", "8", "--no-progress"]) == 2
+    assert "was run with --population 6, not 8" in _err(capsys)
+    assert (reference_run / "stats.jsonl").read_bytes() == before
+
+
+def test_corrupt_checkpoint_is_refused_and_kept(tmp_path, capsys):
+    out = tmp_path / "run"
+    run_evolution(out, small_config(), workers=1, progress=False, stop_after=1)
+    data = (out / "checkpoint.npz").read_bytes()
+    (out / "checkpoint.npz").write_bytes(data[:100])
+    stats = (out / "stats.jsonl").read_bytes()
+    assert cbm(["evolve", "--resume", str(out), "--no-progress"]) == 2
+    assert "checkpoint.npz is corrupt or truncated" in _err(capsys)
+    assert (out / "checkpoint.npz").read_bytes() == data[:100]
+    assert (out / "stats.jsonl").read_bytes() == stats
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--device", "fpga9000"], "unknown device 'fpga9000'"),
+    (["--population", "1"], "population must be an integer of at least 2"),
+    (["--mutation-rate", "2"], r"mutation_rate must be a probability in [0, 1]"),
+    (["--world", "no-such-world"], "no world named 'no-such-world'"),
+    (["--size", "0x8x8"], "size must be positive"),
+    (["--workers", "0"], "--workers must be at least 1"),
+])
+def test_bad_options_are_one_line_errors(tmp_path, capsys, argv, msg):
+    out = tmp_path / "run"
+    assert cbm(["evolve", *SMALL, "--out", str(out), "--no-progress", *argv]) == 2
+    assert msg in _err(capsys)
+    assert not (out / "stats.jsonl").exists()
+
+
+def test_unwritable_output_folder(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert cbm(["evolve", *SMALL, "--out", str(blocker), "--no-progress"]) == 2
+    assert "exists and is not a folder" in _err(capsys)
+    assert cbm(["evolve", *SMALL, "--out", str(blocker / "sub"), "--no-progress"]) == 2
+    assert "cannot write to output folder" in _err(capsys)
+    assert blocker.read_text() == "x"
+
+
+def test_resume_of_a_missing_folder(tmp_path, capsys):
+    assert cbm(["evolve", "--resume", str(tmp_path / "nope"), "--no-progress"]) == 2
+    assert "is not a run folder" in _err(capsys)
+
+
+def test_evolution_on_the_verilated_machine_equals_the_emulator_run(tmp_path, reference_run):
+    out = tmp_path / "verilator"
+    assert cbm(["evolve", *SMALL, "--out", str(out), "--device", "verilator", "--workers", "1",
+                "--no-progress"]) == 0
+    assert_same_run(reference_run, out)

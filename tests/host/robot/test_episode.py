@@ -1,0 +1,216 @@
+"""The batched evaluation loop, with a scripted back end and with the emulator."""
+
+import math
+
+import numpy as np
+import pytest
+
+from machine import Phenotype, random_chromosomes
+from machine.errors import ChromosomeError, ConfigError, InputError
+from host.robot.interface import BrainInterface, InterfaceParams
+from host.device import DeviceBackend
+from host.robot.episode import EpisodeParams, evaluate
+from host.robot.khepera import RobotParams
+from host.robot.world import World, default_world
+
+QUIET = RobotParams(sensor_noise=False, motor_noise=False)
+
+
+def blank_modules(n):
+    """What a stand-in back end reports of its grown modules: blank, no neurons."""
+    return Phenotype(*(np.zeros((n, 8 * 8 * 8), t) for t in (np.uint8, np.uint8, np.int8, np.int8)))
+
+
+class ScriptedModules:
+    """Channel sums given per robot (by population index), whatever the drives."""
+
+    def __init__(self, sums, ids, log):
+        self.sums, self.ids, self.log = sums, ids, log
+        self.ticks = np.full(len(ids), 5)
+        self.stable = np.ones(len(ids), bool)
+        self.phenotype, self.neurons = blank_modules(len(ids)), np.zeros(len(ids), int)
+
+    def burst(self, drives, steps):
+        assert drives.shape == (len(self.ids), 144)
+        self.log.append(self.ids.tolist())
+        return self.sums[self.ids]
+
+    def select(self, keep):
+        return ScriptedModules(self.sums, self.ids[keep], self.log)
+
+
+class ScriptedBackend:
+    def __init__(self, sums):
+        self.sums = np.asarray(sums)
+        self.log = []
+
+    def grow(self, config, segments):
+        return ScriptedModules(self.sums, np.arange(segments.shape[0]), self.log)
+
+
+class WallFollower:
+    """A reflex standing in for a module: it sees only the drives (how many cells of each
+    sensor's region are driven) and keeps a wall on its right, as the paper's robot does."""
+
+    def __init__(self, iface, n, k=0):
+        self.iface, self.n, self.k = iface, n, k
+        self.ticks, self.stable = np.zeros(n, int), np.ones(n, bool)
+        self.phenotype, self.neurons = blank_modules(n), np.zeros(n, int)
+
+    def burst(self, drives, steps):
+        counts = np.stack([(drives[:, self.iface.input_sensor == j] > 0).sum(1) for j in range(4)], 1)
+        level = np.where(counts == 36, 2, np.where(counts == 16, 1, 0))    # 4, 16, 36 cells
+        out = np.zeros((drives.shape[0], 2), np.int64)
+        for i, (_, front_l, front_r, right) in enumerate(level.tolist()):
+            if min(front_l, front_r) < 2:
+                out[i] = (-1, 1)                                # something ahead: spin left
+            elif right == 2:
+                out[i] = (1, 0) if self.k % 3 == 0 else (1, 1)  # wall lost: veer right
+            else:
+                out[i] = (0, 1) if self.k % 2 == 0 else (1, 1)  # wall close: veer left
+        self.k += 1
+        return out
+
+    def select(self, keep):
+        return WallFollower(self.iface, int(np.arange(self.n)[keep].size), self.k)
+
+
+class WallFollowerBackend:
+    def grow(self, config, segments):
+        return WallFollower(BrainInterface(), segments.shape[0])
+
+
+def test_a_wall_follower_seeing_only_the_drives_laps_the_octagon_with_noise():
+    r = evaluate(blank(2), "octagon", [0, 1], EpisodeParams(max_samples=1500),
+                 backend=WallFollowerBackend())
+    assert r.lap.all() and (r.fitness == 1.0).all() and not r.crashed.any()
+    assert (r.samples < 1500).all()
+
+
+def blank(n):
+    return np.zeros((n, 512), np.uint16)
+
+
+def ring_world():
+    """An empty square whose centre O is the pivot of a robot turning on its right wheel."""
+    return World.from_dict({
+        "format": "cbm-world", "version": 1, "name": "pivot", "units": "mm",
+        "size": [1000, 1000], "centre": [500, 500],
+        "start": {"x": 500, "y": 500 - 26.5, "heading_deg": 180},
+        "boundary": [[0, 0], [1000, 0], [1000, 1000], [0, 1000], [0, 0]]})
+
+
+def test_driving_straight_crashes_into_the_first_box_and_scores_where_it_stopped():
+    be = ScriptedBackend([[1, 1]])
+    p = EpisodeParams(robot=QUIET, max_samples=500)
+    r = evaluate(blank(1), default_world(), [0], p, backend=be, trace_robot=0)
+    # start x = 500 heading west, box face at x = 280: contact at x = 307.5, 4 mm a step
+    assert r.crashed[0] and not r.lap[0]
+    assert r.samples[0] == math.ceil((500 - 307.5) / 4)
+    x, y, _ = r.final_pose[0]
+    assert 307.5 < x <= 311.5 and y == 150
+    expected = (math.atan2(-350, -500 + x) - math.atan2(-350, 0)) / (2 * math.pi)
+    assert r.fitness[0] == pytest.approx(-expected) and r.fitness[0] > 0
+    t = r.trace
+    assert t.poses.shape == (r.samples[0] + 1, 3) and t.sensors.shape == (r.samples[0], 8)
+    assert (t.motors == 5).all() and (t.channel_sums == 1).all()
+    assert t.fitness[-1] == r.fitness[0] and (np.diff(t.fitness) >= 0).all()
+    assert t.inputs[0].tolist() == [32, 32, 32, 32] and t.inputs[-1, 1] < 10   # the box ahead
+
+
+def test_a_lap_scores_one_and_stops():
+    be = ScriptedBackend([[1, 0]])                   # left +5, right 0: clockwise round O
+    p = EpisodeParams(robot=QUIET, max_samples=500)
+    r = evaluate(blank(1), ring_world(), [0], p, backend=be)
+    assert r.lap[0] and not r.crashed[0] and r.fitness[0] == 1.0
+    per_step = 40 / 53.0 * 0.1
+    assert r.samples[0] == math.ceil(2 * math.pi / per_step)
+
+
+def test_robots_leave_the_batch_when_they_crash_or_finish():
+    # robot 0 laps, robot 1 stands still, robot 2 spins, robot 3 backs into the east wall
+    be = ScriptedBackend([[1, 0], [0, 0], [-1, 1], [-1, -1]])
+    p = EpisodeParams(robot=QUIET, max_samples=300)
+    r = evaluate(blank(4), ring_world(), range(4), p, backend=be)
+    assert r.lap.tolist() == [True, False, False, False]
+    assert r.crashed.tolist() == [False, False, False, True]
+    wall = math.ceil((1000 - 27.5 - 500) / 4)
+    assert r.samples.tolist() == [84, 300, 300, wall]
+    assert r.fitness[1] == 0.0 and r.fitness[2] == 0.0
+    assert be.log[0] == [0, 1, 2, 3] and be.log[84] == [1, 2, 3] and be.log[-1] == [1, 2]
+    assert [len(ids) for ids in be.log] == [4] * 84 + [3] * (wall - 84) + [2] * (300 - wall)
+
+
+def test_the_sample_limit_ends_the_run():
+    r = evaluate(blank(2), default_world(), [0, 1], EpisodeParams(max_samples=17),
+                 backend=ScriptedBackend([[0, 0], [0, 0]]))
+    assert r.samples.tolist() == [17, 17]
+    assert (r.fitness == 0).all() and not r.crashed.any() and not r.lap.any()
+
+
+@pytest.fixture(scope="module")
+def population():
+    cfg = BrainInterface().config
+    return random_chromosomes(cfg, 8, np.random.default_rng(7))
+
+
+def test_with_the_emulator_a_robot_depends_only_on_its_chromosome_and_seed(population):
+    p = EpisodeParams(max_samples=120)
+    seeds = [11, 12, 13, 14, 15, 16, 17, 18]
+    world = default_world()
+    together = evaluate(population, world, seeds, p)
+    sx, sy, _ = world.start
+    moved = np.hypot(together.final_pose[:, 0] - sx, together.final_pose[:, 1] - sy) > 10
+    assert moved.any() and not moved.all()           # the comparison is not vacuous
+    order = np.array([5, 2, 7, 0, 3, 6, 1, 4])
+    shuffled = evaluate(population[order], world, [seeds[i] for i in order], p)
+    for name in ("fitness", "samples", "crashed", "lap", "final_pose", "growth_ticks"):
+        a, b = getattr(together, name), getattr(shuffled, name)
+        assert (a[order] == b).all(), name
+    for i in (0, 3, 6):
+        alone = evaluate(population[i:i + 1], world, [seeds[i]], p)
+        assert alone.fitness[0] == together.fitness[i]
+        assert (alone.final_pose[0] == together.final_pose[i]).all()
+        assert alone.samples[0] == together.samples[i]
+
+
+def test_same_seed_same_result_and_tracing_changes_nothing(population):
+    p = EpisodeParams(max_samples=80)
+    a = evaluate(population, None, range(8), p)
+    b = evaluate(population, None, range(8), p, trace_robot=3)
+    assert (a.fitness == b.fitness).all() and (a.final_pose == b.final_pose).all()
+    assert b.trace.robot == 3 and b.trace.sensors.shape[0] == b.samples[3]
+    assert (b.trace.poses[-1] == b.final_pose[3]).all()
+    d = b.trace.to_dict()
+    assert len(d["samples"]) == b.samples[3] and d["input_sensors"] == [0, 2, 3, 5]
+
+
+def test_episode_params_validate_and_round_trip():
+    p = EpisodeParams(InterfaceParams(burst_steps=8), RobotParams(dt=0.05), 1234)
+    assert EpisodeParams.from_dict(p.to_dict()) == p
+    assert EpisodeParams.from_dict({}) == EpisodeParams()
+    with pytest.raises(ConfigError, match="max_samples"):
+        EpisodeParams(max_samples=0)
+    with pytest.raises(ConfigError, match="colour"):
+        EpisodeParams.from_dict({"colour": 1})
+
+
+def test_bad_calls_are_refused(population):
+    with pytest.raises(InputError, match="seed"):
+        evaluate(population, None, [1, 2])
+    with pytest.raises(ChromosomeError):
+        evaluate(np.zeros((2, 100), np.uint16), None, [1, 2])
+    with pytest.raises(InputError, match="trace_robot"):
+        evaluate(population, None, range(8), trace_robot=8)
+
+
+def test_an_empty_population_gives_empty_results():
+    r = evaluate(blank(0), None, [])
+    assert r.fitness.shape == (0,) and r.samples.shape == (0,)
+
+
+def test_the_default_backend_is_the_emulator(population):
+    p = EpisodeParams(max_samples=30)
+    a = evaluate(population[:2], None, [1, 2], p)
+    b = evaluate(population[:2], None, [1, 2], p, backend=DeviceBackend("emulator"))
+    assert (a.final_pose == b.final_pose).all()

@@ -1,0 +1,83 @@
+"""machine.timing: the machine's cycle counts as functions of the configuration.
+
+The gateware is checked against this model on every command in tests/hdl; here the model's
+own formulas and its refusals are pinned down.
+"""
+
+import pytest
+
+from machine import MachineConfig
+from machine.errors import ConfigError
+from machine.timing import INFO_WORDS, PIPELINE_STAGES, STATUS_WORDS, Timing
+from machine import Design
+
+
+def cfg(size="8x8x8", n_in=4, n_ch=2, **kw):
+    X, Y, Z = (int(v) for v in size.split("x"))
+    cells = [(x, y, z) for z in range(Z) for y in range(Y) for x in range(X)]
+    return MachineConfig(size, input_cells=cells[:n_in], channels=[[c] for c in cells[:n_ch]], **kw)
+
+
+def test_pass_cycles_8x8x8_four_lanes():
+    t = Timing(Design(cfg(), 4))
+    assert (t.words, t.window_delay) == (128, 16)
+    assert PIPELINE_STAGES == 4
+    assert t.pass_cycles == 128 + 16 + 4
+    assert t.pass_period == 149
+
+
+@pytest.mark.parametrize("size,lanes,W,R", [
+    ("8x8x8", 1, 512, 64), ("6x4x5", 2, 60, 12), ("4x4x4", 4, 16, 4), ("1x1x1", 1, 1, 1),
+    ("24x24x24", 8, 1728, 72),
+])
+def test_words_and_window_delay(size, lanes, W, R):
+    t = Timing(Design(cfg(size, 1, 1), lanes))
+    assert (t.words, t.window_delay, t.pass_period) == (W, R, W + R + 5)
+
+
+def test_command_cycles():
+    t = Timing(Design(cfg("6x4x5", n_in=7, n_ch=3), 2))
+    p = t.pass_period                                       # 60 + 12 + 5
+    assert p == 77
+    assert t.info() == INFO_WORDS + 2 == 10
+    assert t.status() == STATUS_WORDS + 2 == 5
+    assert t.load_genotype() == t.write_phenotype() == 121
+    assert t.read_phenotype() == 123
+    assert t.grow(1) == p + 1
+    assert t.grow(13) == 13 * p + 1
+    assert t.signal(0) == 7 + 2
+    assert t.signal(1) == 7 + 1 + p
+    assert t.signal(30) == 7 + 1 + 30 * p
+    assert t.read_outputs() == 3 + 2
+    assert t.unknown() == 2
+    assert t.command("signal", steps=4) == t.signal(4)
+    assert t.cell_updates_per_cycle() == pytest.approx(120 / 77)
+
+
+def test_more_lanes_fewer_cycles():
+    c = cfg("8x8x8")
+    periods = [Timing(Design(c, L)).pass_period for L in (1, 2, 4, 8)]
+    assert periods == [512 + 64 + 5, 256 + 32 + 5, 128 + 16 + 5, 64 + 8 + 5]
+
+
+@pytest.mark.parametrize("lanes,msg", [
+    (3, r"lanes \(3\) must divide the box's X size \(8\)"),
+    (0, "lanes must be a positive integer, not 0"),
+    (True, "lanes must be a positive integer, not True"),
+    (2.0, "lanes must be a positive integer, not 2.0"),
+])
+def test_bad_lanes(lanes, msg):
+    with pytest.raises(ConfigError, match=msg):
+        Timing(Design(cfg(), lanes))
+
+
+def test_bad_arguments():
+    t = Timing(Design(cfg(), 1))
+    with pytest.raises(ConfigError, match="a GROW takes at least one tick"):
+        t.grow(0)
+    with pytest.raises(ConfigError, match="steps must be a non-negative integer, not -1"):
+        t.signal(-1)
+    with pytest.raises(ConfigError, match="unknown command 'jump'"):
+        t.command("jump")
+    with pytest.raises(ConfigError, match="config must be a MachineConfig, not str"):
+        Timing(Design("8x8x8", 1))

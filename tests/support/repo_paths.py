@@ -1,0 +1,7 @@
+"""Paths of the repository's committed data, for tests wherever they live in the tree."""
+
+import pathlib
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+#: the committed golden vectors (sim_vectors/)
+VECTORS = str(REPO / "sim_vectors")
