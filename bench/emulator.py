@@ -1,93 +1,194 @@
-"""Emulator speed: cell updates per second for growth and signaling.
+"""CoDi speed, compiled engine and numpy golden model side by side: cell updates per second.
 
-Workloads: a batch of 100 modules of 8x8x8 (cho-song, the evolution experiment's shape)
-and one 24x24x24 module (codi-1bit, the CBM's module).  A growth cell update is one cell
-of one module for one tick (the batch runs until its slowest module stops, and every
-module's cells are updated on every tick it runs); a signaling cell update is one cell for
-one step.  Figures are medians of several runs.  The last line printed is a JSON object.
+Workloads (one process, one thread; the figures of both models are measured in the same run
+on the same chromosomes):
 
-    python bench/emulator.py [--quick]
+- ``batch``: 100 modules of 8x8x8, cho-song (the evolution experiment's shape);
+- ``24``: one 24x24x24 module, codi-1bit (the CBM's module);
+- ``16``: one 16x16x16 module, codi-1bit.
+
+Inputs are the x = 0 face (all driven with 1), the channel is the top face; every timed
+burst has as many cell updates as the batch's (more steps for the single modules).  A signaling
+cell update is one cell of the box (blank or not) for one step; a growth cell update is one
+cell for one tick of its own module (``sum over modules of N * ticks``: a module that stops
+early is not counted for the ticks it does not run).  Figures are medians of several
+repeats, with warm kernels (compile time excluded, reported apart as ``jit_compile_s``: the
+first-run compile with an empty cache, measured in a fresh process).  Before timing, the
+engine is checked bit-identical to the golden model on each benchmarked workload (growth
+result, channel sums and phenotype after the burst).  The last line printed is a JSON object.
+
+    python bench/emulator.py [--quick] [--pin CPU]
 """
 
 import argparse
 import json
 import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 
 # the repository first: this script's own name would otherwise shadow the ``emulator`` package
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+sys.path.insert(0, ROOT)
 
 import numpy as np
 
-from emulator import MachineConfig, random_chromosomes, grow, SignalState
+# --- golden-model names (kept in one block) ---------------------------------------------
+import emulator
+from machine import MachineConfig, random_chromosomes
+# ------------------------------------------------------------------------------------------
+
+import engine
+
+WORKLOADS = (("batch", "cho-song", "8x8x8", 100), ("24", "codi-1bit", "24x24x24", 1),
+             ("16", "codi-1bit", "16x16x16", 1))
+
+_COLD = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import numpy as np
+import engine
+from machine import MachineConfig, random_chromosomes
+out = {"import_s": time.perf_counter() - t0}
+for preset in sys.argv[1:]:
+    cfg = MachineConfig((4, 4, 4), preset, input_cells=[(0, 0, 0)], channels=[[(3, 3, 3)]])
+    segs = random_chromosomes(cfg, 2, 0)
+    t = time.perf_counter()
+    res = engine.grow(cfg, segs)
+    engine.SignalState(cfg, res.phenotype, segs).burst(np.ones((2, 1), np.int64), 2)
+    out[preset] = time.perf_counter() - t
+print(json.dumps(out))
+"""
 
 
-def _median_time(fn, repeats):
+def _median_time(fn, repeats, min_sample_s=0.005):
+    """Median seconds per call over ``repeats`` samples; a sample runs ``fn`` as many times
+    as it takes to last about ``min_sample_s`` (short calls are timed in groups)."""
+    t = time.perf_counter()
+    fn()
+    inner = max(1, int(min_sample_s / max(time.perf_counter() - t, 1e-7)))
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
+        for _ in range(inner):
+            fn()
+        times.append((time.perf_counter() - t) / inner)
     return statistics.median(times)
 
 
-def bench(preset, size, batch, steps, repeats, seed=0):
+def jit_times(cache_dir=None):
+    """First call of each preset's kernels in a fresh process (cho-song first, then
+    codi-1bit, which shares the signaling kernel): seconds, and the process's import time."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    env.pop("NUMBA_DISABLE_JIT", None)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    p = subprocess.run([sys.executable, "-c", _COLD, "cho-song", "codi-1bit"], env=env,
+                       capture_output=True, text=True, timeout=600)
+    if p.returncode:
+        raise RuntimeError(p.stderr)
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def _check_identical(cfg, segs, drives, steps):
+    """The engine equals the golden model on this workload (growth, one burst)."""
+    want, got = emulator.grow(cfg, segs), engine.grow(cfg, segs)
+    assert got.phenotype == want.phenotype, "growth phenotype differs from the golden model"
+    assert np.array_equal(got.ticks, want.ticks) and np.array_equal(got.stable, want.stable)
+    g = emulator.SignalState(cfg, want.phenotype, segs)
+    e = engine.SignalState(cfg, want.phenotype, segs)
+    sg, se = g.burst(drives, steps), e.burst(drives, steps)
+    assert np.array_equal(se, sg), "channel sums differ from the golden model"
+    assert e.phenotype() == g.phenotype(), "state after the burst differs from the golden model"
+    return want, int(np.abs(sg).sum())
+
+
+def bench(preset, size, batch, steps, repeats, golden=True, seed=0):
     cfg = MachineConfig(size, preset)
     X, Y, Z = cfg.size
     face = [(0, y, z) for z in range(Z) for y in range(Y)]
     top = [(x, y, Z - 1) for y in range(Y) for x in range(X)]
     cfg = cfg.replace(input_cells=face, channels=[top])
     segs = random_chromosomes(cfg, batch, np.random.default_rng(seed))
-    res = grow(cfg, segs)
-    ticks = int(res.ticks.max())
-    t_grow = _median_time(lambda: grow(cfg, segs), repeats)
     drives = np.ones((batch, cfg.n_inputs), np.int64)
-
-    def signal():
-        st = SignalState(cfg, res.phenotype, segs)
-        st.burst(drives, steps)
-
-    st = SignalState(cfg, res.phenotype, segs)
-    t_setup = _median_time(lambda: SignalState(cfg, res.phenotype, segs), repeats)
-    t_sig = _median_time(lambda: st.burst(drives, steps), repeats)
-    cells = cfg.n_cells * batch
-    return {
-        "growth_ticks": ticks,
-        "growth_s": t_grow,
-        "growth_cups": cells * ticks / t_grow,
-        "signal_steps": steps,
-        "signal_s": t_sig,
-        "signal_cups": cells * steps / t_sig,
-        "signal_setup_s": t_setup,
-        "neurons_mean": float(res.phenotype.counts()["neurons"].mean()),
-    }
+    res, activity = _check_identical(cfg, segs, drives, steps)
+    N = cfg.n_cells
+    growth_work = int(N * res.ticks.sum())           # each module's own ticks
+    signal_work = N * batch * steps
+    out = {"growth_ticks_mean": float(res.ticks.mean()), "growth_ticks_max": int(res.ticks.max()),
+           "neurons_mean": float(res.phenotype.counts()["neurons"].mean()),
+           "nonblank_fraction": float((res.phenotype.type != 0).mean()), "channel_activity": activity}
+    models = [("engine", engine)] + ([("golden", emulator)] if golden else [])
+    for name, model in models:
+        t_grow = _median_time(lambda: model.grow(cfg, segs), repeats)
+        st = model.SignalState(cfg, res.phenotype, segs)
+        st.burst(drives, 1)
+        t_sig = _median_time(lambda: st.burst(drives, steps), repeats)
+        t_setup = _median_time(lambda: model.SignalState(cfg, res.phenotype, segs), max(3, repeats // 4))
+        out[name] = {"growth_s": t_grow, "growth_cups": growth_work / t_grow,
+                     "signal_s": t_sig, "signal_cups": signal_work / t_sig, "signal_setup_s": t_setup}
+    return out
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer repeats (well under a minute)")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (about a minute)")
+    ap.add_argument("--pin", type=int, default=None, metavar="CPU", help="run on this CPU only")
     args = ap.parse_args(argv)
-    repeats = 21 if args.quick else 51
+    if args.pin is not None:
+        os.sched_setaffinity(0, {args.pin})
+    repeats = 15 if args.quick else 41
     steps = 500 if args.quick else 2000
-    b = bench("cho-song", "8x8x8", 100, steps, repeats)
-    print(f"cho-song 8x8x8 x 100 modules: growth {b['growth_ticks']} ticks in {b['growth_s'] * 1e3:.2f} ms "
-          f"= {b['growth_cups']:.3g} cell updates/s; signaling {steps} steps in {b['signal_s'] * 1e3:.1f} ms "
-          f"= {b['signal_cups']:.3g} cell updates/s (setup {b['signal_setup_s'] * 1e3:.1f} ms, "
-          f"{b['neurons_mean']:.1f} neurons/module)")
-    s = bench("codi-1bit", "24x24x24", 1, steps, repeats)
-    print(f"codi-1bit 24x24x24 x 1 module: growth {s['growth_ticks']} ticks in {s['growth_s'] * 1e3:.2f} ms "
-          f"= {s['growth_cups']:.3g} cell updates/s; signaling {steps} steps in {s['signal_s'] * 1e3:.1f} ms "
-          f"= {s['signal_cups']:.3g} cell updates/s ({s['neurons_mean']:.0f} neurons)")
-    out = {
-        "signal_cups_batch": round(b["signal_cups"]),
-        "growth_cups_batch": round(b["growth_cups"]),
-        "signal_cups_single": round(s["signal_cups"]),
-        "growth_cups_single": round(s["growth_cups"]),
-        "repeats": repeats,
-        "signal_steps": steps,
-    }
+    with tempfile.TemporaryDirectory() as tmp:
+        cold = jit_times(tmp)                        # empty cache: compiles
+        warm = jit_times(tmp)                        # the same cache: loads
+    print(f"first-run JIT compile: cho-song {cold['cho-song']:.2f} s, codi-1bit (after cho-song) "
+          f"{cold['codi-1bit']:.2f} s; from the cache {warm['cho-song'] + warm['codi-1bit']:.2f} s")
+    results = {}
+    for key, preset, size, batch in WORKLOADS:
+        # the same number of cell updates per timed burst for every workload (the batch's),
+        # so that the small boxes are not timed on sub-millisecond bursts
+        n = MachineConfig(size, preset).n_cells * batch
+        wsteps = max(steps, round(steps * 51200 / n))
+        r = results[key] = bench(preset, size, batch, wsteps, repeats)
+        r["steps"] = wsteps
+        e, g = r["engine"], r["golden"]
+        print(f"{preset} {size} x {batch}: {r['nonblank_fraction']:.0%} non-blank, "
+              f"{r['neurons_mean']:.1f} neurons/module, growth {r['growth_ticks_mean']:.1f} ticks "
+              f"(max {r['growth_ticks_max']})")
+        print(f"  engine: growth {e['growth_s'] * 1e3:.3f} ms = {e['growth_cups']:.3g} cell updates/s; "
+              f"signaling {r['steps']} steps {e['signal_s'] * 1e3:.2f} ms = {e['signal_cups']:.3g} "
+              f"cell updates/s (setup {e['signal_setup_s'] * 1e3:.1f} ms)")
+        print(f"  golden: growth {g['growth_s'] * 1e3:.3f} ms = {g['growth_cups']:.3g} cell updates/s; "
+              f"signaling {r['steps']} steps {g['signal_s'] * 1e3:.2f} ms = {g['signal_cups']:.3g} "
+              f"cell updates/s (setup {g['signal_setup_s'] * 1e3:.1f} ms)")
+        print(f"  engine / golden: growth {e['growth_cups'] / g['growth_cups']:.1f}x, "
+              f"signaling {e['signal_cups'] / g['signal_cups']:.1f}x")
+    out = {}
+    for key in results:
+        e, g = results[key]["engine"], results[key]["golden"]
+        out[f"signal_cups_{key}"] = round(e["signal_cups"])
+        if key != "16":
+            out[f"growth_cups_{key}"] = round(e["growth_cups"])
+    for key in results:
+        e, g = results[key]["engine"], results[key]["golden"]
+        out[f"golden_signal_cups_{key}"] = round(g["signal_cups"])
+        out[f"golden_growth_cups_{key}"] = round(g["growth_cups"])
+    for key in results:
+        e, g = results[key]["engine"], results[key]["golden"]
+        out[f"signal_speedup_{key}"] = round(e["signal_cups"] / g["signal_cups"], 2)
+        out[f"growth_speedup_{key}"] = round(e["growth_cups"] / g["growth_cups"], 2)
+    out["growth_cups_16"] = round(results["16"]["engine"]["growth_cups"])
+    out["jit_compile_s"] = round(cold["cho-song"] + cold["codi-1bit"], 2)
+    out["jit_compile_s_cho_song"] = round(cold["cho-song"], 2)
+    out["jit_compile_s_codi_1bit"] = round(cold["codi-1bit"], 2)
+    out["jit_cache_load_s"] = round(warm["cho-song"] + warm["codi-1bit"], 2)
+    out["identical_to_golden"] = True
+    out["repeats"] = repeats
+    out["signal_steps"] = {key: results[key]["steps"] for key in results}
     print(json.dumps(out))
     return 0
 

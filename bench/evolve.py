@@ -1,14 +1,17 @@
-"""Evolution speed: evaluations per second, robot samples per second (``samples_per_s``: one
-sample = sense, drives, one signaling burst, motors, move, fitness, for one robot), experiment
-wall time.
+"""Evolution speed: robot samples per second on the engine and the golden model, and the
+default experiment's wall time.
 
-The fixed workload is generation 0 of the default experiment (100 random chromosomes,
-seed 0, default world and parameters) evaluated in this process; its figures are medians
-of several runs.  Then a short full experiment (``cbm evolve`` with 2 workers; 3
-generations with ``--quick``, the default 30 otherwise) is timed end to end, run-folder
-writing and final figures included.  The last line printed is a JSON object.
+One *sample* is one robot's sense -> drives -> one signaling burst -> motors -> move ->
+fitness.  The fixed workload is generation 0 of the default experiment (100 random
+chromosomes, seed 0, default world and parameters) evaluated in this process, first on the
+compiled engine (``samples_per_s``, warm JIT cache), then on the numpy golden model
+(``golden_samples_per_s``) in the same run; both must give the same results, and
+``speedup`` is their ratio.  Figures are medians of several runs.  Then the default
+experiment (``cbm evolve``: population 100, 30 generations, 2 workers, the engine) is timed
+end to end, run-folder writing and final figures included (``--quick``: 3 generations, and
+the 30-generation time projected from them).  The last line printed is a JSON object.
 
-    python bench/evolve.py [--quick]
+    python bench/evolve.py [--quick] [--workers 2]
 """
 
 import argparse
@@ -22,9 +25,20 @@ import time
 # the repository first: bench/emulator.py would otherwise shadow the ``emulator`` package
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from host.evolution.experiment import (EvolutionConfig, evaluate_population, run_evolution,  # noqa: E402
+import numpy as np  # noqa: E402
+
+from host.evolution.experiment import (EvolutionConfig, evaluate_population, run_evolution, # noqa: E402
                                        SerialEvaluator)
 from host.evolution.ga import initial_population  # noqa: E402
+
+
+def _timed_workload(cfg, pop, device, repeats):
+    times, res = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        res = evaluate_population(cfg, pop, 0, SerialEvaluator(), device)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), res
 
 
 def main(argv=None):
@@ -34,28 +48,33 @@ def main(argv=None):
     args = ap.parse_args(argv)
     cfg = EvolutionConfig()
     pop = initial_population(cfg.machine_config, cfg.ga, cfg.seed)
-    times, samples = [], 0
-    for _ in range(3 if args.quick else 5):
-        t = time.perf_counter()
-        res = evaluate_population(cfg, pop, 0, SerialEvaluator())
-        times.append(time.perf_counter() - t)
-        samples = int(res["samples"].sum())
-    t_eval = statistics.median(times)
     P = pop.shape[0]
-    print(f"fixed workload: {P} evaluations, {samples} robot samples in {t_eval:.2f} s (one process) "
-          f"= {P / t_eval:.1f} evaluations/s, {samples / t_eval:.0f} robot samples/s")
+    repeats = 3 if args.quick else 5
+    evaluate_population(cfg, pop[:2], 0, SerialEvaluator(), "engine")      # compile / load the JIT cache
+    t_engine, res = _timed_workload(cfg, pop, "engine", repeats)
+    t_golden, ref = _timed_workload(cfg, pop, "emulator", max(1, repeats - 2))
+    for key in ref:
+        if not np.array_equal(res[key], ref[key]):
+            raise SystemExit(f"the engine's {key} differ from the golden model's: not benchmarking")
+    samples = int(res["samples"].sum())
+    print(f"fixed workload: {P} evaluations, {samples} robot samples (identical on both)")
+    print(f"  engine: {t_engine:.2f} s = {samples / t_engine:,.0f} samples/s, {P / t_engine:.1f} evaluations/s")
+    print(f"  golden: {t_golden:.2f} s = {samples / t_golden:,.0f} samples/s; speedup {t_golden / t_engine:.1f}x")
     gens = 3 if args.quick else cfg.generations
     with tempfile.TemporaryDirectory() as tmp:
         exp = EvolutionConfig(cfg.episode, cfg.ga, cfg.world, gens, cfg.seed)
         t = time.perf_counter()
-        rows = run_evolution(os.path.join(tmp, "run"), exp, workers=args.workers, progress=False)
+        rows = run_evolution(os.path.join(tmp, "run"), exp, workers=args.workers, progress=False,
+                             device="engine")
         wall = time.perf_counter() - t
-    print(f"experiment: population {P}, {gens} generations, {args.workers} workers: {wall:.1f} s "
-          f"(best fitness {rows[-1]['best']:.3f}); projected for {cfg.generations} generations "
-          f"at this rate: {wall / gens * cfg.generations:.0f} s")
-    print(json.dumps({"evaluations_per_s": round(P / t_eval, 2), "samples_per_s": round(samples / t_eval),
+    projected = wall / gens * cfg.generations
+    print(f"experiment: population {P}, {gens} generations, {args.workers} workers, engine: {wall:.1f} s "
+          f"(best fitness {rows[-1]['best']:.3f})"
+          + (f"; projected for {cfg.generations} generations: {projected:.0f} s" if gens != cfg.generations else ""))
+    print(json.dumps({"samples_per_s": round(samples / t_engine), "golden_samples_per_s": round(samples / t_golden),
+                      "speedup": round(t_golden / t_engine, 2), "evaluations_per_s": round(P / t_engine, 2),
                       "experiment_generations": gens, "experiment_wall_s": round(wall, 2),
-                      "workers": args.workers}))
+                      "experiment_wall_s_30_generations": round(projected, 1), "workers": args.workers}))
     return 0
 
 

@@ -10,7 +10,3 @@ from .signaling import SignalState
 
 __all__ = ["grow", "GrowthResult", "SignalState"]
 
-# TEMPORARY (layout change in progress): old names, removed once every importer uses ``machine``
-from machine import (MachineConfig, Phenotype, random_chromosomes, validate_segments,  # noqa: E402,F401
-                     CbmError, ConfigError, InputError, ChromosomeError, FileFormatError, Chromosome)
-from machine.config import check_drives  # noqa: E402,F401

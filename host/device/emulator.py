@@ -1,4 +1,9 @@
-"""The golden model as a device: batched, fast, with the machine's protocol semantics.
+"""A software model of the machine as a device: batched, with the protocol's semantics.
+
+``EmulatorDevice`` runs the numpy golden model (``emulator``), the readable reference;
+``EngineDevice`` runs the compiled engine (``engine``), bit-identical to it and the default
+for the robot experiments.  Both are one class over a *model*: a module with
+``grow(config, segments)`` and ``SignalState(config, phenotype, segments)``.
 
 Commands behave as on the gateware: the phenotype starts blank, GROW always starts from
 the loaded genotype's seed state, SIGNAL continues from the current state, READ_OUTPUTS
@@ -9,20 +14,27 @@ reads what the hardware's counter would (with the host streaming at full rate).
 
 import numpy as np
 
-from emulator.growth import grow
-from emulator.signaling import SignalState
 from machine.phenotype import Phenotype
 
 from .base import Device, DeviceStatus
 
-__all__ = ["EmulatorDevice"]
+__all__ = ["EmulatorDevice", "EngineDevice"]
 
 
 class EmulatorDevice(Device):
+    """The golden model (numpy) as a device."""
+
     name = "emulator"
+
+    @staticmethod
+    def model():
+        import emulator
+        return emulator
 
     def __init__(self, design, n_modules):
         super().__init__(design, n_modules)
+        model = self.model()
+        self._grow, self._signal_state = model.grow, model.SignalState
         config = self.config
         B, N = self.n_modules, config.n_cells
         self._segments = np.zeros((B, N), np.uint16)
@@ -35,7 +47,7 @@ class EmulatorDevice(Device):
                                                     (np.uint8, np.uint8, np.int8, np.int8))))
 
     def _fresh_state(self, phenotype):
-        return SignalState(self.config, phenotype, self._segments)
+        return self._signal_state(self.config, phenotype, self._segments)
 
     def load_genotype(self, segments):
         self._segments = Device._segments(self, segments).copy()
@@ -43,7 +55,7 @@ class EmulatorDevice(Device):
         self._cycles += self.timing.load_genotype()
 
     def grow(self):
-        res = grow(self.config, self._segments)
+        res = self._grow(self.config, self._segments)
         self._ticks, self._stable = res.ticks.copy(), res.stable.copy()
         self._grown[:] = True
         self._state = self._fresh_state(res.phenotype)
@@ -80,10 +92,21 @@ class EmulatorDevice(Device):
 
     def select(self, keep):
         idx = np.arange(self.n_modules)[keep]
-        new = object.__new__(EmulatorDevice)
+        new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.n_modules = idx.size
         for k in ("_segments", "_grown", "_ticks", "_stable", "_outputs", "_cycles"):
             setattr(new, k, getattr(self, k)[idx].copy())
         new._state = self._state.select(idx)
         return new
+
+
+class EngineDevice(EmulatorDevice):
+    """The compiled engine (numba) as a device: the golden model's results, faster."""
+
+    name = "engine"
+
+    @staticmethod
+    def model():
+        import engine
+        return engine

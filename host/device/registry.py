@@ -15,7 +15,8 @@ __all__ = ["DEVICES", "open_device", "check_device", "DeviceBackend", "get_backe
 
 #: device name -> one-line description
 DEVICES = {
-    "emulator": "the numpy golden model (fast, batched)",
+    "engine": "the compiled CoDi engine (numba; the golden model's results, fastest)",
+    "emulator": "the numpy golden model (the readable reference, batched)",
     "sim": "the gateware in Amaranth's simulator (slow; small boxes)",
     "verilator": "the generated Verilog compiled with Verilator",
 }
@@ -31,9 +32,9 @@ def check_device(name):
 def open_device(name, design: Design, n_modules, **options):
     """A device of ``n_modules`` machines built for ``design``."""
     check_device(name)
-    if name == "emulator":
-        from .emulator import EmulatorDevice
-        return EmulatorDevice(design, n_modules, **options)
+    if name in ("engine", "emulator"):
+        from .emulator import EmulatorDevice, EngineDevice
+        return (EngineDevice if name == "engine" else EmulatorDevice)(design, n_modules, **options)
     if name == "sim":
         from .sim import SimDevice
         return SimDevice(design, n_modules, **options)

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import emulator
-from machine import MachineConfig, PRESETS
+from machine import ChromosomeError, MachineConfig, PRESETS
 from emulator import grow
 from machine.chromosome import random_chromosomes
 from emulator.local_rule import reference_growth_tick
@@ -451,7 +451,7 @@ def test_same_seed_same_growth(preset, seed):
 
 def test_growth_rejects_bad_segments():
     cfg = MachineConfig((3, 3, 3))
-    with pytest.raises(emulator.ChromosomeError, match="segment"):
+    with pytest.raises(ChromosomeError, match="segment"):
         grow(cfg, np.zeros(26, np.uint16))
-    with pytest.raises(emulator.ChromosomeError, match="width"):
+    with pytest.raises(ChromosomeError, match="width"):
         grow(cfg, np.full(27, 128, np.uint16))

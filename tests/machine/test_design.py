@@ -10,7 +10,7 @@ def test_design_holds_its_config_lanes_words_and_timing():
     cfg = MachineConfig("8x4x2")
     d = Design(cfg, 4)
     assert d.config is cfg and d.lanes == 4 and d.words == 16
-    assert d.timing.pass_period == 16 + 8 + 5
+    assert (d.timing.config, d.timing.lanes, d.timing.words) == (cfg, 4, 16)
     assert d == Design(cfg, 4) and d != Design(cfg, 2)
     assert repr(d) == "Design(8x4x2, preset='cho-song', lanes=4)"
 
