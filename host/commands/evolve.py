@@ -56,8 +56,9 @@ def configure(p):
     r.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: the number of CPUs)")
     r.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler instead")
-    r.add_argument("--device", default="emulator",
-                   help=f"where the CoDi machine runs: {', '.join(DEVICES)} (same results; default emulator)")
+    r.add_argument("--device", default="engine",
+                   help=f"where the CoDi machine runs: {', '.join(DEVICES)} (same results; default engine, "
+                        f"the compiled model; emulator is the numpy golden model)")
     r.add_argument("--lanes", type=int, default=None,
                    help="cell-rule lanes of the sim/verilator machine (default 4, 2 or 1, whichever divides X)")
     r.add_argument("--no-progress", action="store_true", help="no progress display")

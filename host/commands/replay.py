@@ -29,9 +29,10 @@ def configure(p):
                    help="maximum number of sensor samples (default: the parameters' max_samples)")
     p.add_argument("--out", default="replay", help="output folder (default ./replay)")
     p.add_argument("--no-noise", action="store_true", help="switch sensor and motor noise off")
-    p.add_argument("--device", default="emulator",
-                   help="where the CoDi machine runs: emulator, sim (Amaranth simulation of the "
-                        "gateware) or verilator (the generated Verilog); same results")
+    p.add_argument("--device", default="engine",
+                   help="where the CoDi machine runs: engine (the compiled model, default), emulator "
+                        "(the numpy golden model), sim (Amaranth simulation of the gateware) or "
+                        "verilator (the generated Verilog); same results")
     p.add_argument("--lanes", type=int, default=None,
                    help="cell-rule lanes of the sim/verilator machine (default 4, 2 or 1, whichever divides X)")
     p.add_argument("--params", default=None,

@@ -49,7 +49,7 @@ class DeviceBackend:
     for once the interface's configuration is known, in ``grow``.
     """
 
-    def __init__(self, name="emulator", lanes=None, **options):
+    def __init__(self, name="engine", lanes=None, **options):
         self.name = check_device(name)
         self.lanes = lanes
         self.options = options
@@ -60,6 +60,6 @@ class DeviceBackend:
         return DeviceModules.grow(dev, segments)
 
 
-def get_backend(name="emulator", lanes=None, **options):
+def get_backend(name="engine", lanes=None, **options):
     """The robot loop's back end for a device name (unknown names are refused)."""
     return DeviceBackend(name, lanes, **options)

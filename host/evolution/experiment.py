@@ -79,7 +79,7 @@ def robot_seed(seed, generation, index):
     return np.random.SeedSequence([int(seed), int(generation), int(index)])
 
 
-def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices, device="emulator",
+def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices, device="engine",
                    lanes=None):
     """Evaluate some individuals of a generation (runs in a worker process or on Dask)."""
     world = World.from_dict(world_dict, "world")
@@ -152,7 +152,7 @@ def make_evaluator(workers=1, dask=None):
     return SerialEvaluator() if workers == 1 else PoolEvaluator(workers)
 
 
-def evaluate_population(config: EvolutionConfig, population, generation, evaluator, device="emulator",
+def evaluate_population(config: EvolutionConfig, population, generation, evaluator, device="engine",
                         on_chunk=None, lanes=None):
     """Evaluate a whole generation, split in chunks over the evaluator's workers."""
     P = population.shape[0]
@@ -182,7 +182,7 @@ def _stats_row(generation, res):
 
 
 def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=1, dask=None,
-                  device="emulator", progress=True, stop_after=None, lanes=None):
+                  device="engine", progress=True, stop_after=None, lanes=None):
     """Run (or resume) an experiment in ``folder``; returns the list of stats rows.
 
     ``stop_after`` ends the call after that many generations have been evaluated (for
@@ -254,7 +254,7 @@ def best_overall(rf: RunFolder):
     return best, Chromosome.load(rf.best_path(best["generation"]))
 
 
-def finish(rf: RunFolder, config: EvolutionConfig, device="emulator", lanes=None):
+def finish(rf: RunFolder, config: EvolutionConfig, device="engine", lanes=None):
     """The end-of-run files: fitness.png, best.json and the best individual's replay."""
     from host.plots.figures import plot_fitness
     from host.robot.record import replay

@@ -10,8 +10,8 @@ never on the other robots of the batch, their order or their number.  The CoDi m
 reached only through a *backend* with ``grow(config, segments) -> modules`` whose modules
 have ``ticks``, ``stable``, ``phenotype``, ``neurons``, ``burst(drives, steps)`` and
 ``select(keep)``; ``host.device`` provides one for every device
-(``DeviceBackend("emulator" | "sim" | "verilator")``), all giving the same channel sums;
-``DeviceBackend("emulator")`` (the golden model) is the default.
+(``DeviceBackend("engine" | "emulator" | "sim" | "verilator")``), all giving the same
+channel sums; ``DeviceBackend("engine")`` (the compiled model) is the default.
 """
 
 import math
@@ -146,7 +146,7 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
     world: a ``World``, a packaged world's name or a path (default: the default world).
     seeds: one seed per robot (int or ``numpy.random.SeedSequence``), for its noise.
     params: ``EpisodeParams`` (interface, robot, max_samples).
-    backend: the CoDi back end (default ``DeviceBackend("emulator")``).
+    backend: the CoDi back end (default ``DeviceBackend("engine")``).
     trace_robot: index of one robot whose run is recorded in ``result.trace``.
     """
     params = params or EpisodeParams()
@@ -162,7 +162,7 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
         raise InputError(f"evaluate needs one seed per robot: {B} chromosomes, {len(seeds)} seeds")
     if trace_robot is not None and not (isinstance(trace_robot, (int, np.integer)) and 0 <= trace_robot < B):
         raise InputError(f"trace_robot must be a robot index in 0..{B - 1}, not {trace_robot!r}")
-    backend = backend or DeviceBackend("emulator")
+    backend = backend or DeviceBackend("engine")
 
     fitness = np.zeros(B)
     lap = np.zeros(B, bool)

@@ -131,7 +131,7 @@ def test_replay_refuses_an_unknown_device(tmp_path, capsys):
     Chromosome(random_chromosomes(cfg, 1, 0)[0], cfg.size, cfg.preset.name).save(path)
     assert main(["replay", str(path), "--device", "fpga", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["cbm replay: error: unknown device 'fpga'; devices: emulator, sim, verilator"]
+    assert err == ["cbm replay: error: unknown device 'fpga'; devices: engine, emulator, sim, verilator"]
 
 
 def test_replay_takes_an_evolution_run_configuration(tmp_path):
