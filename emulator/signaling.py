@@ -93,6 +93,10 @@ class SignalState:
         pos = {c: i for i, c in enumerate(cells)}
         self._chan_rows = [np.array([pos[c] for c in config.channel_indices(k)], np.int64)
                            for k in range(config.n_channels)]
+        # neuron_activity "input": a channel's neurons contribute their signed input u
+        self._chan_input = None
+        if config.neuron_activity == "input" and self._chan_cells.size:
+            self._chan_input = np.ascontiguousarray(typ[self._chan_cells] == NEURON)   # (C, B)
         self._typ = typ
         self._gate = gate.astype(np.uint8)
         self.steps = 0
@@ -138,7 +142,9 @@ class SignalState:
         cells = self._chan_cells
         for _ in range(int(steps)):
             self.step()
-            if cells.size:
+            if self._chan_input is not None:
+                rows += np.where(self._chan_input, self._u[cells], self._mid[cells])
+            elif cells.size:
                 rows += self._mid[cells]
         out = np.zeros((self.n_modules, self.config.n_channels), np.int64)
         for k, r in enumerate(self._chan_rows):
@@ -173,6 +179,8 @@ class SignalState:
         new._buf = np.ascontiguousarray(self._buf[:, keep])
         new._terms = [(np.ascontiguousarray(w[:, keep]), delta) for w, delta in self._terms]
         new._typ = np.ascontiguousarray(self._typ[:, keep])
+        if self._chan_input is not None:
+            new._chan_input = np.ascontiguousarray(self._chan_input[:, keep])
         new._gate = np.ascontiguousarray(self._gate[:, keep])
         new._bind()
         # neurons: renumber to the new batch (a module kept twice is copied), raster-major order

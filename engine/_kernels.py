@@ -81,13 +81,15 @@ def _make_signal_kernel(threshold, reset_below, acc_min, acc_max):
     @numba.njit(cache=True, nogil=True)
     def signal_burst(bufs, cur, pad, masks, offs, wire_neg, fire_val, cor_i, cor_src, cor_w,
                      nidx, nacc, ndrv_idx, drv, chan_cells, chan_sign, chan_ptr, chan_rows,
-                     out, steps):
+                     cin_row, cin_mod, cin_neuron, out, steps):
         """Run ``steps`` steps from ``bufs[cur]``; returns the row holding the new state.
 
         A cell's stored value is its sig, or minus its sig where the cell is stored negated
         (``wire_neg``: axons and dendrites, -1 or 0; neurons store ``fire_val`` when they
         fire).  ``out`` (B, channels) receives the channel sums (added; ``chan_sign`` undoes
-        the negation); ``nacc`` is updated in place.
+        the negation); ``nacc`` is updated in place.  ``cin_*`` list the channel entries
+        (row, module, neuron) that count a neuron's signed input instead of its firing
+        (``neuron_activity`` "input"; empty otherwise).
         """
         M = masks.shape[1]
         B = out.shape[0]
@@ -112,6 +114,8 @@ def _make_signal_kernel(threshold, reset_below, acc_min, acc_max):
             cptr[k + 1] += cptr[k]
         u = np.zeros(BLOCK, np.int8)
         ug = np.zeros(BLOCK, np.int16)
+        nu = np.zeros(NN, np.int16)
+        NI = cin_row.shape[0]
         fv = np.zeros(BLOCK, np.int8)
         racc = np.zeros((nch, B), np.int32)
         o0 = offs[0]
@@ -159,6 +163,9 @@ def _make_signal_kernel(threshold, reset_below, acc_min, acc_max):
                 nn = nptr[blk + 1] - n0
                 for k in range(nn):
                     ug[k] = u[nidx[n0 + k] - s]
+                if NI:
+                    for k in range(nn):
+                        nu[n0 + k] = ug[k]
                 na = nacc[n0:n0 + nn]
                 nd = ndrv[n0:n0 + nn]
                 for k in range(nn):
@@ -179,6 +186,12 @@ def _make_signal_kernel(threshold, reset_below, acc_min, acc_max):
                     base = pad + chan_cells[k] * B
                     for m in range(B):
                         racc[k, m] += new[base + m]
+            # neurons counting their input: replace the stored value just added by the
+            # input, pre-multiplied by the row's sign (which the final sum multiplies again)
+            for i in range(NI):
+                k = cin_row[i]
+                m = cin_mod[i]
+                racc[k, m] += nu[cin_neuron[i]] * chan_sign[k, m] - new[pad + chan_cells[k] * B + m]
             cur = 1 - cur
         for ch in range(out.shape[1]):
             for p in range(chan_ptr[ch], chan_ptr[ch + 1]):

@@ -205,6 +205,16 @@ class SignalState:
         n_mod = nidx % B if B else np.zeros(0, np.int64)
         self._ndrv_idx = np.where(n_inp >= 0, n_mod * config.n_inputs + n_inp, -1).astype(np.int64)
         self._chan_sign = np.ascontiguousarray(np.where(neg[self._chan_cells], -1, 1), np.int8)
+        # neuron_activity "input": the (row, module, neuron) entries of channel neurons
+        if config.neuron_activity == "input" and self._chan_cells.size and nidx.size:
+            flat = (self._chan_cells[:, None] * B + np.arange(B)[None, :]).ravel()
+            where = np.searchsorted(nidx, flat)
+            hit = (where < nidx.size) & (nidx[np.minimum(where, nidx.size - 1)] == flat)
+            entry = np.flatnonzero(hit)
+            self._cin = (entry // B, entry % B, where[entry])
+        else:
+            self._cin = (np.zeros(0, np.int64),) * 3
+        self._cin = tuple(np.ascontiguousarray(a, np.int64) for a in self._cin)
         self._no_out = np.zeros((B, 0), np.int64)
 
     def _run(self, steps, out):
@@ -213,7 +223,7 @@ class SignalState:
             self._bufs, self._cur, self._pad, self._masks, self._offs, neg_wire,
             -1 if neg_neuron else 1, self._cor_i, self._cor_src, self._cor_w, self._nidx,
             self._nacc, self._ndrv_idx, self._drv.ravel(), self._chan_cells, self._chan_sign,
-            self._chan_ptr, self._chan_rows, out, steps)
+            self._chan_ptr, self._chan_rows, *self._cin, out, steps)
         self.steps += steps
         # after a step every neuron's sig is 0 or 1: switch to the fast encoding if the
         # state did not allow it so far

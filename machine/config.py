@@ -11,7 +11,10 @@ from .errors import ConfigError, InputError
 from .geometry import Box, parse_size
 from .presets import get_preset
 
-__all__ = ["MachineConfig", "check_drives", "face_centre_io", "machine_config"]
+__all__ = ["MachineConfig", "NEURON_ACTIVITIES", "check_drives", "face_centre_io", "machine_config"]
+
+#: what a neuron cell of an output channel contributes in a step (``MachineConfig``)
+NEURON_ACTIVITIES = ("fired", "input")
 
 
 def _cell_tuple(cell, box, what):
@@ -40,10 +43,14 @@ class MachineConfig:
     channel_names: one name per channel (default ``ch0``, ``ch1``, ...).
     max_growth_ticks: growth stops after this many ticks even if not stable.
     drive_max: largest drive value the host may give an input cell.
+    neuron_activity: what a neuron in a channel contributes in a step: ``"fired"`` (the
+        spec's rule: +1 in a step where it fires) or ``"input"`` (the signed input it
+        integrates that step, ``sum_d w(d) * in[d]`` over its dendrite directions, the drive
+        excluded), so that a neuron output can be negative.
     """
 
     def __init__(self, size="8x8x8", preset="cho-song", input_cells=(), channels=(),
-                 channel_names=None, max_growth_ticks=256, drive_max=15):
+                 channel_names=None, max_growth_ticks=256, drive_max=15, neuron_activity="fired"):
         self._preset = get_preset(preset)
         self._box = Box(parse_size(size), self._preset.wrap)
         box = self._box
@@ -73,6 +80,10 @@ class MachineConfig:
         self._channel_names = channel_names
         self._max_growth_ticks = check_int(max_growth_ticks, "max_growth_ticks", 1, 65535)
         self._drive_max = check_int(drive_max, "drive_max", 0, 127)
+        if neuron_activity not in NEURON_ACTIVITIES:
+            raise ConfigError(f"neuron_activity must be one of {', '.join(NEURON_ACTIVITIES)}, "
+                              f"not {neuron_activity!r}")
+        self._neuron_activity = neuron_activity
 
     # read-only parameters -----------------------------------------------------------------
     preset = property(lambda self: self._preset)
@@ -84,6 +95,7 @@ class MachineConfig:
     channel_names = property(lambda self: self._channel_names)
     max_growth_ticks = property(lambda self: self._max_growth_ticks)
     drive_max = property(lambda self: self._drive_max)
+    neuron_activity = property(lambda self: self._neuron_activity)
 
     @property
     def n_inputs(self):
@@ -108,7 +120,8 @@ class MachineConfig:
     def replace(self, **changes):
         d = dict(size=self.size, preset=self._preset, input_cells=self._input_cells,
                  channels=self._channels, channel_names=self._channel_names,
-                 max_growth_ticks=self._max_growth_ticks, drive_max=self._drive_max)
+                 max_growth_ticks=self._max_growth_ticks, drive_max=self._drive_max,
+                 neuron_activity=self._neuron_activity)
         unknown = set(changes) - set(d)
         if unknown:
             raise ConfigError(f"unknown configuration parameter {sorted(unknown)[0]!r}")
@@ -119,7 +132,7 @@ class MachineConfig:
         return MachineConfig(**d)
 
     def to_dict(self):
-        return {
+        d = {
             "size": list(self.size),
             "preset": self._preset.to_dict(),
             "input_cells": [list(c) for c in self._input_cells],
@@ -128,13 +141,16 @@ class MachineConfig:
             "max_growth_ticks": self._max_growth_ticks,
             "drive_max": self._drive_max,
         }
+        if self._neuron_activity != "fired":       # the spec's rule is implied when absent
+            d["neuron_activity"] = self._neuron_activity
+        return d
 
     @classmethod
     def from_dict(cls, d):
         if not isinstance(d, dict):
             raise ConfigError("machine configuration must be a mapping")
         known = {"size", "preset", "input_cells", "channels", "channel_names",
-                 "max_growth_ticks", "drive_max"}
+                 "max_growth_ticks", "drive_max", "neuron_activity"}
         unknown = set(d) - known
         if unknown:
             raise ConfigError(f"unknown configuration parameter {sorted(unknown)[0]!r}")

@@ -547,6 +547,7 @@ def test_drive_max_accepted_and_bad_steps():
 
 @st.composite
 def grown_population(draw, min_b=1, max_b=3):
+    activity = draw(st.sampled_from(["fired", "input"]))
     kind = draw(st.sampled_from(["cho", "cho-wrap", "codi", "codi-dense"]))
     if kind == "cho":
         preset, size = CHO, draw(st.sampled_from([(4, 4, 3), (5, 3, 3), (3, 3, 2)]))
@@ -565,7 +566,8 @@ def grown_population(draw, min_b=1, max_b=3):
     chans = draw(st.lists(st.lists(st.integers(0, n_cells - 1), min_size=1, max_size=5, unique=True),
                           min_size=0, max_size=3))
     chans = [[(i % X, (i // X) % Y, i // (X * Y)) for i in ch] for ch in chans]
-    cfg = MachineConfig(size, preset, input_cells=inputs, channels=chans, drive_max=3)
+    cfg = MachineConfig(size, preset, input_cells=inputs, channels=chans, drive_max=3,
+                        neuron_activity=activity)
     n = draw(st.integers(min_b, max_b))
     seed = draw(st.integers(0, 2 ** 32 - 1))
     segs = random_chromosomes(cfg, n, seed, growth_bit_probability=draw(st.sampled_from([0.15, 0.3, 0.5])),
@@ -602,11 +604,12 @@ def test_signaling_equals_spec_transcription(pop):
             t, g, a, s = state[b]
             drive_cells = np.zeros(cfg.n_cells, np.int64)
             drive_cells[cfg.input_indices] = drives[k, b]
-            a, s = spec_signal_step(cfg.preset, cfg.size, t, g, a, s, segs[b], drive_cells)
+            u = [0] * cfg.n_cells
+            a, s = spec_signal_step(cfg.preset, cfg.size, t, g, a, s, segs[b], drive_cells, u)
             state[b] = (t, g, a, s)
             assert np.array_equal(ph.acc[b], a), (k, b)
             assert np.array_equal(ph.sig[b], s), (k, b)
-            act = spec_activity(t, s)
+            act = spec_activity(t, s, u if cfg.neuron_activity == "input" else None)
             want = [int(act[cfg.channel_indices(c)].sum()) for c in range(cfg.n_channels)]
             assert out[b].tolist() == want, (k, b)
 

@@ -52,7 +52,9 @@ def machines(draw, presets=tuple(PRESETS), max_size=(6, 5, 4), max_modules=4):
     size = tuple(draw(st.integers(1, m)) for m in max_size)
     max_ticks = draw(st.one_of(st.just(256), st.integers(1, 12)))
     drive_max = draw(st.sampled_from([1, 3, 15, 127]))
-    base = MachineConfig(size, preset, max_growth_ticks=max_ticks, drive_max=drive_max)
+    activity = draw(st.sampled_from(["fired", "input"]))
+    base = MachineConfig(size, preset, max_growth_ticks=max_ticks, drive_max=drive_max,
+                         neuron_activity=activity)
     box = base.box
     N = base.n_cells
     cells = [tuple(int(v) for v in box.coords(i)) for i in range(N)]

@@ -189,10 +189,12 @@ def spec_grow(preset, size, segments, max_ticks):
     return np.array(typ), np.array(gate), tick, False
 
 
-def spec_signal_step(preset, size, typ, gate, acc, sig, segments, drive):
+def spec_signal_step(preset, size, typ, gate, acc, sig, segments, drive, neuron_input=None):
     """One signaling step by the spec, on (N,) sequences; returns new (acc, sig) arrays.
 
-    ``drive`` is the external input per cell (it only acts on neurons).
+    ``drive`` is the external input per cell (it only acts on neurons).  ``neuron_input``, a
+    list of N, receives each neuron's signed input this step (its weighted dendrite inputs,
+    the drive excluded; 0 for other cells).
     """
     wrap = preset_wrap(preset)
     n = len(typ)
@@ -236,6 +238,8 @@ def spec_signal_step(preset, size, typ, gate, acc, sig, segments, drive):
                     continue
                 w = (1 if (smask >> d) & 1 else -1) if preset.sign_mask else 1
                 total += w * inp[d]
+            if neuron_input is not None:
+                neuron_input[i] = total
             a = max(lo, min(hi, int(acc[i]) + total + int(drive[i])))
             if a > preset.threshold:
                 new_sig[i], a = 1, 0
@@ -245,9 +249,10 @@ def spec_signal_step(preset, size, typ, gate, acc, sig, segments, drive):
     return new_acc, new_sig
 
 
-def spec_activity(typ, sig):
-    """Per-cell channel activity of one step's new state (axon/dendrite sig, neuron fired)."""
+def spec_activity(typ, sig, neuron_input=None):
+    """Per-cell channel activity of one step's new state: axon/dendrite sig; neuron: fired
+    (+1), or with ``neuron_input`` given (neuron_activity "input") its signed input."""
     typ = np.asarray(typ)
     sig = np.asarray(sig, np.int64)
-    return np.where((typ == AXON) | (typ == DENDRITE), sig,
-                    np.where(typ == NEURON, (sig == 1).astype(np.int64), 0))
+    neuron = (sig == 1).astype(np.int64) if neuron_input is None else np.asarray(neuron_input, np.int64)
+    return np.where((typ == AXON) | (typ == DENDRITE), sig, np.where(typ == NEURON, neuron, 0))
