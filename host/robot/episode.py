@@ -1,8 +1,10 @@
 """The batched evaluation loop: a population of chromosomes, one robot each, one world.
 
 ``evaluate`` grows every module, then repeats, for at most ``max_samples`` sensor samples:
-sense -> drives -> one burst of signaling -> motor commands -> move (crash test) -> fitness.
-A robot that crashes or completes a lap leaves the batch (its module too, with the modules'
+sense -> drives -> one burst of signaling -> motor commands -> move (crash test) -> fitness;
+with the default ``RobotParams.caster`` ("compiled") the robot side of a sample is two
+compiled calls (``RobotBatch.sense_drives`` and ``RobotBatch.move_by_sums``).  A robot that
+crashes or completes a lap leaves the batch (its module too, with the modules'
 ``select``), so the cost per sample falls as the run goes on.
 
 A robot's result depends only on its chromosome, the world, the parameters and its own seed:
@@ -183,29 +185,29 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
     rec = _Recorder(int(trace_robot), world.start) if trace_robot is not None else None
     steps = params.interface.burst_steps
 
-    def retire(mask):
+    def retire(mask, used):
         idx = active[mask]
         fitness[idx] = np.where(progress.lap[mask], 1.0, progress.fitness[mask])
         lap[idx] = progress.lap[mask]
         crashed[idx] = robots.crashed[mask]
         final[idx] = robots.poses[mask]
+        samples[idx] = used
 
+    used = 0
     try:
+        # one sample of the batch: two compiled calls around the burst (RobotParams.caster
+        # "compiled"), or the numpy/pymunk reference path with the same results
         for _ in range(params.max_samples):
-            values = robots.sense()
-            drives, scaled = iface.drives(values)
+            values, drives, scaled = robots.sense_drives(iface)
             sums = modules.burst(drives, steps)
-            motors = iface.motor_commands(sums)
-            robots.move(motors[:, 0], motors[:, 1])
-            progress.update(robots.x, robots.y)
-            samples[active] += 1
+            motors, done = robots.move_by_sums(sums, iface, progress)
+            used += 1
             if rec is not None:
                 where = np.flatnonzero(active == rec.robot)
                 if where.size:
                     rec.add(int(where[0]), values, scaled, sums, motors, robots, progress.fitness)
-            done = robots.crashed | progress.lap
             if done.any():
-                retire(done)
+                retire(done, used)
                 keep = ~done
                 active = active[keep]
                 if active.size == 0:
@@ -214,7 +216,7 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
                 modules = modules.select(keep)
                 progress = progress.select(keep)
         if active.size:
-            retire(np.ones(active.size, bool))
+            retire(np.ones(active.size, bool), used)
     finally:
         close = getattr(modules, "close", None)       # hardware back ends release their machines
         if close is not None:

@@ -92,8 +92,9 @@ class InterfaceParams:
             w = (Y if axis == "x" else X)
             if rs[2] > min(w, Z):
                 raise ConfigError(
-                    f"interface parameter region_sizes: the largest square ({rs[2]}) does not fit "
-                    f"the {f} face ({w}x{Z}) of the {X}x{Y}x{Z} box")
+                    f"size {X}x{Y}x{Z} is too small for the controller interface: its {f} face is "
+                    f"{w}x{Z} cells, the largest input square (region_sizes {list(rs)}) needs "
+                    f"{rs[2]}x{rs[2]}")
         object.__setattr__(self, "region_sizes", rs)
         th = tuple(self.thresholds)
         if len(th) != 2:
@@ -173,6 +174,13 @@ class BrainInterface:
     @property
     def n_inputs(self):
         return self.config.n_inputs
+
+    @property
+    def tables(self):
+        """``(sensors, input_sensor, input_ring, t0, t1, drive)``: what the compiled kernels
+        (``kernels.sense_batch``) need to compute ``drives`` exactly as this class does."""
+        t0, t1 = self.params.thresholds
+        return self._sensors, self.input_sensor, self.input_ring, int(t0), int(t1), int(self.params.drive)
 
     def scaled(self, sensor_values):
         """``(B, n_sensors)`` scaled activations 1..32 of the used sensors (for plots and traces)."""

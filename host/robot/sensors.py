@@ -7,10 +7,11 @@ forward component, as in Michel's sample grid); the three values are summed, and
 through Michel's noise: below 7 it is replaced by a random 0..6, above 1022 it is 1023,
 otherwise it is multiplied by a uniform factor in [0.9, 1.1], truncated and clipped to 1023.
 
-Rays are cast against the world's static segments by ``NumpyRayCaster`` (vectorised over
-every ray of every robot; the default, since ``pymunk`` segment queries, one Python call per
-ray, cost more than the whole step budget) or by ``PymunkRayCaster`` (``segment_query_first``
-on the pymunk space, the reference the tests compare the numpy caster with).
+Rays are cast against the world's static segments by ``CompiledRayCaster`` (the compiled
+kernels of ``host.robot.kernels``, which the default compiled robot loop runs fused with the
+rest of a sample), by ``NumpyRayCaster`` (vectorised over every ray of every robot, with the
+same float operations) or by ``PymunkRayCaster`` (``segment_query_first`` on the pymunk
+space, the reference the tests compare the other two with).
 """
 
 import math
@@ -18,7 +19,7 @@ import math
 import numpy as np
 
 __all__ = ["SENSOR_LAYOUT", "N_SENSORS", "CENTRE_DEPTHS", "CENTRE_VALUES", "SIDE_DEPTHS",
-           "SIDE_VALUES", "SIDE_RAY_DEG", "NumpyRayCaster", "PymunkRayCaster",
+           "SIDE_VALUES", "SIDE_RAY_DEG", "NumpyRayCaster", "PymunkRayCaster", "CompiledRayCaster",
            "IRSensors", "tabled_value", "michel_noise"]
 
 #: (x, y, facing angle in degrees) of sensors 0..7 in the robot frame (mm; x forward, y left)
@@ -101,6 +102,25 @@ class NumpyRayCaster:
         return out
 
 
+class CompiledRayCaster:
+    """``NumpyRayCaster``'s query (same candidates, same float operations, same results)
+    answered by the compiled ``kernels.cast_batch``."""
+
+    def __init__(self, segments):
+        from . import kernels
+        self._kernels = kernels
+        self.segs = kernels.segment_table(segments)
+
+    def cast(self, ox, oy, dx, dy, length, cx, cy, reach):
+        f8 = np.float64
+        ox, oy, dx, dy = (np.ascontiguousarray(a, f8) for a in (ox, oy, dx, dy))
+        out = np.empty(ox.shape)
+        self._kernels.cast_batch(ox, oy, dx, dy, np.ascontiguousarray(length, f8),
+                                 np.ascontiguousarray(cx, f8), np.ascontiguousarray(cy, f8),
+                                 float(reach), self.segs, out)
+        return out
+
+
 class PymunkRayCaster:
     """The same query answered by ``pymunk`` segment queries on a space's static walls."""
 
@@ -147,6 +167,9 @@ class IRSensors:
         self._length = np.where(self._is_centre, CENTRE_DEPTHS[-1], SIDE_DEPTHS[-1] / cos_side) + 1e-9
         #: no ray ends farther than this from the robot's centre (mm), with a margin
         self.reach = float(np.hypot(self._sx, self._sy).max() + self._length.max() + 1.0)
+        #: the rays' geometry as one ``(6, 24)`` table for the compiled kernels
+        self.rays = np.ascontiguousarray(np.stack(
+            [self._sx, self._sy, self._rdx, self._rdy, self._fwd, self._length]))
 
     def ray_geometry(self, x, y, c, s):
         """World origins and directions ``(B, 24)`` of every ray for poses with cos/sin c, s."""

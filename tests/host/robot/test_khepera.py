@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from machine.errors import ConfigError, InputError
-from host.robot.khepera import RobotBatch, RobotParams
+from host.robot.khepera import CASTERS, RobotBatch, RobotParams
 from host.robot.world import World, default_world
 
 QUIET = RobotParams(sensor_noise=False, motor_noise=False)
@@ -156,9 +156,10 @@ def _setup(n=7, steps=120, seed=11):
     return w, np.array(poses), commands
 
 
-def test_many_robots_stepped_together_equal_each_stepped_alone():
+@pytest.mark.parametrize("caster", CASTERS)
+def test_many_robots_stepped_together_equal_each_stepped_alone(caster):
     w, poses, commands = _setup()
-    p = RobotParams()                                  # all noise on
+    p = RobotParams(caster=caster)                     # all noise on
     seeds = [101, 5, 7, 9000, 3, 42, 17]
     together = _random_run(w, seeds, poses, commands, p)
     assert any(entries[-1][4] for entries in together.values())    # some crash, some do not
@@ -175,12 +176,14 @@ def test_many_robots_stepped_together_equal_each_stepped_alone():
         assert shuffled[j] == together[i]
 
 
-def test_select_keeps_the_kept_robots_runs_unchanged():
+@pytest.mark.parametrize("caster", CASTERS)
+def test_select_keeps_the_kept_robots_runs_unchanged(caster):
     w, poses, commands = _setup()
     seeds = list(range(7))
-    full = _random_run(w, seeds, poses, commands, RobotParams())
+    p = RobotParams(caster=caster)
+    full = _random_run(w, seeds, poses, commands, p)
     keep = np.array([True, False, True, True, False, False, True])
-    part = _random_run(w, seeds, poses, commands, RobotParams(), keep_at=70, keep=keep)
+    part = _random_run(w, seeds, poses, commands, p, keep_at=70, keep=keep)
     for i in np.flatnonzero(keep).tolist():
         assert part[i] == full[i]
 
@@ -194,23 +197,29 @@ def test_same_seed_same_run_and_other_seeds_differ():
     assert a != c
 
 
-def test_a_replaced_batch_cannot_be_used():
-    r = RobotBatch(open_world(), [0, 1], QUIET)
+@pytest.mark.parametrize("caster", CASTERS)
+def test_a_replaced_batch_cannot_be_used(caster):
+    r = RobotBatch(open_world(), [0, 1], RobotParams(caster=caster))
     r2 = r.select([1])
     assert r2.n == 1
     with pytest.raises(RuntimeError):
         r.sense()
 
 
-def test_too_fast_a_step_is_refused():
-    r = RobotBatch(open_world(), [0], RobotParams(speed_unit=100.0, dt=1.0))
+@pytest.mark.parametrize("caster", CASTERS)
+def test_too_fast_a_step_is_refused(caster):
+    r = RobotBatch(open_world(), [0], RobotParams(speed_unit=100.0, dt=1.0, caster=caster))
     with pytest.raises(InputError, match="radius"):
         r.move(np.array([5]), np.array([5]))
+    assert r.x[0] == 1000 and r.steps == 0             # nothing moved
 
 
 def test_robot_params_validate_and_round_trip():
     p = RobotParams(wheel_base=50, motor_noise=False)
     assert RobotParams.from_dict(p.to_dict()) == p
+    assert RobotParams().caster == "compiled"
+    for c in CASTERS:                                  # older run folders say "numpy"
+        assert RobotParams.from_dict({"caster": c}).caster == c
     for bad in ({"wheel_base": 0}, {"dt": -1}, {"sensor_noise": 1}, {"caster": "gpu"},
                 {"side_ray_deg": 90}):
         with pytest.raises(ConfigError, match=next(iter(bad))):
