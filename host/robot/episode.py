@@ -141,7 +141,7 @@ class _Recorder:
 
 
 def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, backend=None,
-             trace_robot=None) -> EpisodeResult:
+             trace_robot=None, poses=None, blind=False) -> EpisodeResult:
     """Run one robot per chromosome in ``world`` and score it.
 
     segments: ``(B, N)`` chromosomes for ``params.interface``'s box and preset.
@@ -150,6 +150,9 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
     params: ``EpisodeParams`` (interface, robot, max_samples).
     backend: the CoDi back end (default ``DeviceBackend("engine")``).
     trace_robot: index of one robot whose run is recorded in ``result.trace``.
+    poses: ``(B, 3)`` start poses (x, y, heading), one per robot (default: the world's start).
+    blind: every sensor is forced to "far" (it reads 0, the input 32), whatever the robot
+        is near: a controller that still laps does not need its sensors.
     """
     params = params or EpisodeParams()
     world = load_world(world)
@@ -179,10 +182,13 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
     ticks, stable = np.asarray(modules.ticks).copy(), np.asarray(modules.stable).copy()
     neurons = np.asarray(modules.neurons).copy()
     module = modules.phenotype.select([trace_robot]) if trace_robot is not None else None
-    robots = RobotBatch(world, seeds, params.robot)
+    robots = RobotBatch(world, seeds, params.robot, poses=poses)
+    if blind:
+        far_values = np.zeros((1, N_SENSORS), np.int64)
+        far_drives, far_scaled = iface.drives(far_values)
     progress = ClockwiseProgress(world.centre, robots.x, robots.y)
     active = np.arange(B)
-    rec = _Recorder(int(trace_robot), world.start) if trace_robot is not None else None
+    rec = _Recorder(int(trace_robot), robots.poses[int(trace_robot)]) if trace_robot is not None else None
     steps = params.interface.burst_steps
 
     def retire(mask, used):
@@ -199,6 +205,10 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
         # "compiled"), or the numpy/pymunk reference path with the same results
         for _ in range(params.max_samples):
             values, drives, scaled = robots.sense_drives(iface)
+            if blind:                                  # the noise is drawn all the same
+                n = drives.shape[0]
+                values = np.broadcast_to(far_values, (n, N_SENSORS))
+                drives, scaled = np.broadcast_to(far_drives, drives.shape), np.broadcast_to(far_scaled, scaled.shape)
             sums = modules.burst(drives, steps)
             motors, done = robots.move_by_sums(sums, iface, progress)
             used += 1

@@ -59,11 +59,14 @@ _NO_INT2 = np.zeros((0, 0), np.int64)
 
 @dataclass(frozen=True)
 class RobotParams:
-    """The simulated Khepera (defaults: the real robot, Michel's noise, a 100 ms step)."""
+    """The simulated Khepera (defaults: Olivier Michel's Khepera Simulator, the paper's, with
+    its motion, motor noise and sensor model, one sample a 100 ms step)."""
 
     diameter: float = 55.0          # mm
-    wheel_base: float = 53.0        # mm between the wheels (53 real Khepera, 50 in Michel's)
-    speed_unit: float = 8.0         # mm/s per motor unit (the real Khepera)
+    wheel_base: float = 50.0        # mm between the wheels (50 in Michel's simulator, 53 real)
+    #: mm/s per motor unit: 5 gives Michel's 0.5 mm per unit per wheel and step (the real
+    #: Khepera's is 8 mm/s)
+    speed_unit: float = 5.0
     dt: float = 0.1                 # s of robot motion per control step (one sensor sample)
     sensor_noise: bool = True       # Michel's +-10 % sensor noise and random low readings
     motor_noise: bool = True        # Michel's x, y (+-10 %) and heading (+-5 %) motor noise

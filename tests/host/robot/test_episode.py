@@ -14,6 +14,9 @@ from host.robot.khepera import RobotParams
 from host.robot.world import World, default_world
 
 QUIET = RobotParams(sensor_noise=False, motor_noise=False)
+#: wheel travel per motor unit and sample, and the distance of a (+5, +5) sample
+MM = QUIET.speed_unit * QUIET.dt
+STEP = 5 * MM
 
 
 def blank_modules(n):
@@ -81,10 +84,10 @@ class WallFollowerBackend:
 
 
 def test_a_wall_follower_seeing_only_the_drives_laps_the_octagon_with_noise():
-    r = evaluate(blank(2), "octagon", [0, 1], EpisodeParams(max_samples=1500),
+    r = evaluate(blank(2), "octagon", [0, 1], EpisodeParams(max_samples=2500),
                  backend=WallFollowerBackend())
     assert r.lap.all() and (r.fitness == 1.0).all() and not r.crashed.any()
-    assert (r.samples < 1500).all()
+    assert (r.samples < 2500).all()
 
 
 def blank(n):
@@ -96,7 +99,7 @@ def ring_world():
     return World.from_dict({
         "format": "cbm-world", "version": 1, "name": "pivot", "units": "mm",
         "size": [1000, 1000], "centre": [500, 500],
-        "start": {"x": 500, "y": 500 - 26.5, "heading_deg": 180},
+        "start": {"x": 500, "y": 500 - QUIET.wheel_base / 2, "heading_deg": 180},
         "boundary": [[0, 0], [1000, 0], [1000, 1000], [0, 1000], [0, 0]]})
 
 
@@ -104,11 +107,11 @@ def test_driving_straight_crashes_into_the_first_box_and_scores_where_it_stopped
     be = ScriptedBackend([[1, 1]])
     p = EpisodeParams(robot=QUIET, max_samples=500)
     r = evaluate(blank(1), default_world(), [0], p, backend=be, trace_robot=0)
-    # start x = 500 heading west, box face at x = 280: contact at x = 307.5, 4 mm a step
+    # start x = 500 heading west, box face at x = 280: contact at x = 307.5, STEP mm a step
     assert r.crashed[0] and not r.lap[0]
-    assert r.samples[0] == math.ceil((500 - 307.5) / 4)
+    assert r.samples[0] == math.floor((500 - 307.5) / STEP) + 1     # overlap, not contact, is a crash
     x, y, _ = r.final_pose[0]
-    assert 307.5 < x <= 311.5 and y == 150
+    assert 307.5 <= x < 307.5 + STEP and y == 150
     expected = (math.atan2(-350, -500 + x) - math.atan2(-350, 0)) / (2 * math.pi)
     assert r.fitness[0] == pytest.approx(-expected) and r.fitness[0] > 0
     t = r.trace
@@ -123,7 +126,7 @@ def test_a_lap_scores_one_and_stops():
     p = EpisodeParams(robot=QUIET, max_samples=500)
     r = evaluate(blank(1), ring_world(), [0], p, backend=be)
     assert r.lap[0] and not r.crashed[0] and r.fitness[0] == 1.0
-    per_step = 40 / 53.0 * 0.1
+    per_step = STEP / QUIET.wheel_base               # rad a sample round the right wheel
     assert r.samples[0] == math.ceil(2 * math.pi / per_step)
 
 
@@ -134,11 +137,13 @@ def test_robots_leave_the_batch_when_they_crash_or_finish():
     r = evaluate(blank(4), ring_world(), range(4), p, backend=be)
     assert r.lap.tolist() == [True, False, False, False]
     assert r.crashed.tolist() == [False, False, False, True]
-    wall = math.ceil((1000 - 27.5 - 500) / 4)
-    assert r.samples.tolist() == [84, 300, 300, wall]
+    wall = math.floor((1000 - 27.5 - 500) / STEP) + 1
+    lap = math.ceil(2 * math.pi / (STEP / QUIET.wheel_base))
+    assert lap < wall < 300
+    assert r.samples.tolist() == [lap, 300, 300, wall]
     assert r.fitness[1] == 0.0 and r.fitness[2] == 0.0
-    assert be.log[0] == [0, 1, 2, 3] and be.log[84] == [1, 2, 3] and be.log[-1] == [1, 2]
-    assert [len(ids) for ids in be.log] == [4] * 84 + [3] * (wall - 84) + [2] * (300 - wall)
+    assert be.log[0] == [0, 1, 2, 3] and be.log[lap] == [1, 2, 3] and be.log[-1] == [1, 2]
+    assert [len(ids) for ids in be.log] == [4] * lap + [3] * (wall - lap) + [2] * (300 - wall)
 
 
 def test_the_sample_limit_ends_the_run():
@@ -214,3 +219,26 @@ def test_the_default_backend_is_the_emulator(population):
     a = evaluate(population[:2], None, [1, 2], p)
     b = evaluate(population[:2], None, [1, 2], p, backend=DeviceBackend("emulator"))
     assert (a.final_pose == b.final_pose).all()
+
+
+def test_blind_robots_see_nothing_and_a_sensing_controller_then_fails():
+    sighted = evaluate(blank(2), "octagon", [0, 1], EpisodeParams(max_samples=2500),
+                       backend=WallFollowerBackend())
+    blind = evaluate(blank(2), "octagon", [0, 1], EpisodeParams(max_samples=2500),
+                     backend=WallFollowerBackend(), blind=True, trace_robot=0)
+    assert sighted.lap.all() and not blind.lap.any() and blind.crashed.all()
+    assert (blind.trace.sensors == 0).all() and (blind.trace.inputs == 32).all()
+
+
+def test_start_poses_replace_the_worlds_start():
+    world = default_world()
+    x, y, h = world.start
+    pose = (x + 40.0, y - 12.0, h + 0.3)
+    moved = World.from_dict({**world.to_dict(), "start": {"x": pose[0], "y": pose[1],
+                                                          "heading_deg": math.degrees(pose[2])}})
+    p = EpisodeParams(max_samples=200)
+    segs = random_chromosomes(BrainInterface().config, 1, np.random.default_rng(5), seed_probability=0.1)
+    a = evaluate(segs, world, [4], p, poses=[pose], trace_robot=0)
+    b = evaluate(segs, moved, [4], p, trace_robot=0)
+    assert np.allclose(a.trace.poses[0], pose) and np.array_equal(a.trace.poses, b.trace.poses)
+    assert a.fitness[0] == b.fitness[0] and a.samples[0] == b.samples[0]

@@ -9,7 +9,10 @@ from machine.errors import ConfigError, InputError
 from host.robot.khepera import CASTERS, RobotBatch, RobotParams
 from host.robot.world import World, default_world
 
-QUIET = RobotParams(sensor_noise=False, motor_noise=False)
+#: the kinematics tests below use the real Khepera's numbers (53 mm base, 8 mm/s a unit:
+#: 4 mm a sample at +5); the defaults are Michel's (test_the_defaults_are_michels_motion)
+KHEPERA = dict(wheel_base=53.0, speed_unit=8.0)
+QUIET = RobotParams(sensor_noise=False, motor_noise=False, **KHEPERA)
 
 
 def open_world(wall_x=None):
@@ -70,8 +73,23 @@ def test_one_wheel_turns_clockwise_round_the_other():
     assert r.theta[0] == pytest.approx(-(steps * 40 / 53.0 * 0.1) + 2 * math.pi, abs=1e-9)
 
 
+def test_the_defaults_are_michels_motion():
+    """Michel's SolveEffectors: (L + R) / 4 mm along the heading, (R - L) / 100 rad a step."""
+    p = RobotParams(sensor_noise=False, motor_noise=False)
+    assert (p.wheel_base, p.speed_unit * p.dt) == (50.0, 0.5)
+    for left, right in ((5, 5), (5, 0), (-5, 5), (3, -2), (10, 7)):
+        r = RobotBatch(open_world(), [0], p)
+        drive(r, left, right, 1)
+        turn = (right - left) / 100.0
+        dist = (left + right) / 4.0
+        assert r.theta[0] == pytest.approx(turn, abs=1e-12)
+        # half the turn before the move and half after: the move is along the mid heading
+        assert r.x[0] == pytest.approx(1000 + dist * math.cos(turn / 2), abs=1e-12)
+        assert r.y[0] == pytest.approx(1500 + dist * math.sin(turn / 2), abs=1e-12)
+
+
 def test_motor_noise_scales_displacement_and_turning():
-    p = RobotParams(sensor_noise=False, motor_noise=True)
+    p = RobotParams(sensor_noise=False, motor_noise=True, **KHEPERA)
     r = RobotBatch(open_world(), range(64), p)
     drive(r, 5, 5, 1)
     assert ((r.x - 1000 >= 3.6) & (r.x - 1000 <= 4.4)).all()
