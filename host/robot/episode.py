@@ -35,10 +35,12 @@ from machine.checks import check_int
 __all__ = ["EpisodeParams", "Trace", "EpisodeResult",
            "evaluate", "DEFAULT_MAX_SAMPLES"]
 
-#: 4000 samples = 400 s of robot time at the default 100 ms step.  A lap of the default world
-#: along the corridor's middle is about 2.8 m, about 700 samples at full speed (4 mm a
-#: sample), so the limit leaves room for a lap at under a fifth of full speed on average.
-DEFAULT_MAX_SAMPLES = 4000
+#: 5000 samples = 500 s of robot time at the default 100 ms step.  A lap of the default
+#: world ("baffles") along the corridor's middle is about 2.6 m, about 1050 samples at
+#: Michel's full speed (2.5 mm a sample), and the hand-written wall-follower takes about
+#: 1220; the limit leaves room for a lap at a fifth of full speed on average (the paper's
+#: lap took "over 3000 steps").  It was 4000 with the 4 mm samples of the real Khepera.
+DEFAULT_MAX_SAMPLES = 5000
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ __all__ = ["WorldError", "World", "load_world", "default_world", "world_names",
 
 FORMAT = "cbm-world"
 FORMAT_VERSION = 1
-DEFAULT_WORLD = "square"
+DEFAULT_WORLD = "baffles"
 #: the Khepera's radius; a start pose closer than this to a wall is inside the wall
 ROBOT_RADIUS_MM = 27.5
 #: plausible world extent; catches coordinates given in metres (or in micrometres)
@@ -232,7 +232,7 @@ class World:
         unknown = sorted(set(d) - _TOP_FIELDS)
         if unknown:
             raise WorldError(f"unknown field {unknown[0]!r}")
-        if d["version"] != FORMAT_VERSION:
+        if not isinstance(d["version"], int) or isinstance(d["version"], bool) or d["version"] != FORMAT_VERSION:
             raise WorldError(f"version {d['version']!r} is not supported (this toolkit reads "
                              f"version {FORMAT_VERSION})")
         name = d["name"]

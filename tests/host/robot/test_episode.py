@@ -11,7 +11,7 @@ from host.robot.interface import BrainInterface, InterfaceParams
 from host.device import DeviceBackend
 from host.robot.episode import EpisodeParams, evaluate
 from host.robot.khepera import RobotParams
-from host.robot.world import World, default_world
+from host.robot.world import World, default_world, load_world
 
 QUIET = RobotParams(sensor_noise=False, motor_noise=False)
 #: wheel travel per motor unit and sample, and the distance of a (+5, +5) sample
@@ -106,7 +106,7 @@ def ring_world():
 def test_driving_straight_crashes_into_the_first_box_and_scores_where_it_stopped():
     be = ScriptedBackend([[1, 1]])
     p = EpisodeParams(robot=QUIET, max_samples=500)
-    r = evaluate(blank(1), default_world(), [0], p, backend=be, trace_robot=0)
+    r = evaluate(blank(1), load_world("square"), [0], p, backend=be, trace_robot=0)
     # start x = 500 heading west, box face at x = 280: contact at x = 307.5, STEP mm a step
     assert r.crashed[0] and not r.lap[0]
     assert r.samples[0] == math.floor((500 - 307.5) / STEP) + 1     # overlap, not contact, is a crash

@@ -7,7 +7,7 @@ import pytest
 
 from machine.errors import ConfigError, InputError
 from host.robot.khepera import CASTERS, RobotBatch, RobotParams
-from host.robot.world import World, default_world
+from host.robot.world import World, default_world, load_world
 
 #: the kinematics tests below use the real Khepera's numbers (53 mm base, 8 mm/s a unit:
 #: 4 mm a sample at +5); the defaults are Michel's (test_the_defaults_are_michels_motion)
@@ -132,7 +132,7 @@ def test_touching_is_a_crash_and_near_is_not():
 
 
 def test_crash_on_an_obstacle_corner_and_boundary():
-    w = default_world()
+    w = load_world("square")
     poses = [(500, 40, -math.pi / 2), (250, 215, -math.pi / 2), (300, 205, math.atan2(-25, -20))]
     r = RobotBatch(w, [0, 1, 2], QUIET, poses=poses)
     drive(r, 5, 5, 10)

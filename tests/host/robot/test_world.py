@@ -46,7 +46,7 @@ def test_default_world_follows_the_paper():
     assert (sx - ox) * math.sin(h) - (sy - oy) * math.cos(h) < 0
     # a central block makes a corridor: O is inside an obstacle, the start is not
     assert any(k == "polygon" and point_in_polygon(ox, oy, p) for k, p in w.obstacles)
-    assert sum(1 for k, _ in w.obstacles if k == "polygon") >= 3   # block + boxes to avoid
+    assert len(w.obstacles) >= 3                                # block + obstacles to avoid
 
 
 def test_every_packaged_world_starts_heading_clockwise():
