@@ -29,10 +29,11 @@ from .fitness import ClockwiseProgress
 from machine.checks import known_fields
 from host.robot.khepera import RobotParams, RobotBatch
 from .sensors import N_SENSORS
+from .trials import TrialParams, start_pose, trial_seed
 from .world import load_world
 from machine.checks import check_int
 
-__all__ = ["EpisodeParams", "Trace", "EpisodeResult",
+__all__ = ["EpisodeParams", "Trace", "EpisodeResult", "TrialResult", "evaluate_trials",
            "evaluate", "DEFAULT_MAX_SAMPLES"]
 
 #: 5000 samples = 500 s of robot time at the default 100 ms step.  A lap of the default
@@ -50,25 +51,30 @@ class EpisodeParams:
     interface: InterfaceParams = field(default_factory=InterfaceParams)
     robot: RobotParams = field(default_factory=RobotParams)
     max_samples: int = DEFAULT_MAX_SAMPLES
+    #: how many trials score an individual, from which jittered start poses
+    trials: TrialParams = field(default_factory=TrialParams)
 
     def __post_init__(self):
         if not isinstance(self.interface, InterfaceParams):
             raise ConfigError("episode parameter interface must be InterfaceParams")
         if not isinstance(self.robot, RobotParams):
             raise ConfigError("episode parameter robot must be RobotParams")
+        if not isinstance(self.trials, TrialParams):
+            raise ConfigError("episode parameter trials must be TrialParams")
         object.__setattr__(self, "max_samples",
                            check_int(self.max_samples, "episode parameter max_samples", 1, 10_000_000))
 
     def to_dict(self):
         return {"interface": self.interface.to_dict(), "robot": self.robot.to_dict(),
-                "max_samples": self.max_samples}
+                "max_samples": self.max_samples, "trials": self.trials.to_dict()}
 
     @classmethod
     def from_dict(cls, d):
         d = known_fields(cls, d, "episode")
         return cls(InterfaceParams.from_dict(d.get("interface", {})),
                    RobotParams.from_dict(d.get("robot", {})),
-                   d.get("max_samples", DEFAULT_MAX_SAMPLES))
+                   d.get("max_samples", DEFAULT_MAX_SAMPLES),
+                   TrialParams.from_dict(d.get("trials", {})))
 
 
 @dataclass
@@ -235,3 +241,48 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
             close()
     trace = rec.trace(params.interface.sensors, module) if rec else None
     return EpisodeResult(fitness, lap, crashed, samples, final, ticks, stable, neurons, trace)
+
+
+@dataclass
+class TrialResult:
+    """Per-individual outcome of ``evaluate_trials`` (arrays over the individuals)."""
+
+    fitness: np.ndarray          # (n,) mean of the per-trial fitness
+    lap_rate: np.ndarray         # (n,) fraction of the trials that lapped
+    crash_rate: np.ndarray       # (n,) fraction of the trials that crashed
+    samples: np.ndarray          # (n,) sensor samples over all trials
+    growth_ticks: np.ndarray     # (n,)
+    neurons: np.ndarray          # (n,)
+
+    @property
+    def lap(self):
+        """(n,) bool: lapped in every trial (fitness 1.0)."""
+        return self.lap_rate == 1.0
+
+
+def evaluate_trials(segments, world, params: EpisodeParams, seed, generation, indices,
+                    backend=None, trials=None, first_trial=0, blind=False) -> TrialResult:
+    """Score individuals ``indices`` of ``generation`` (their chromosomes ``segments``) on
+    ``trials`` trials each (default ``params.trials.trials``), trial k from
+    ``start_pose(world, params.trials, seed, generation, index, first_trial + k)`` with the
+    noise seed ``trial_seed(...)`` of the same numbers: all trials run as one batch, and
+    each result depends on nothing else.  Fresh trials for a check use another
+    ``first_trial``; ``blind`` forces every sensor to "far"."""
+    world = load_world(world)
+    segments = np.asarray(segments)
+    indices = [int(i) for i in indices]
+    T = params.trials.trials if trials is None else check_int(trials, "trials", 1, 100_000)
+    n = len(indices)
+    if segments.shape[0] != n:
+        raise InputError(f"evaluate_trials needs one chromosome per index: {segments.shape[0]} "
+                         f"chromosomes, {n} indices")
+    ks = range(first_trial, first_trial + T)
+    poses = [start_pose(world, params.trials, seed, generation, i, k) for i in indices for k in ks]
+    seeds = [trial_seed(seed, generation, i, k) for i in indices for k in ks]
+    res = evaluate(np.repeat(segments, T, axis=0), world, seeds, params, backend=backend,
+                   poses=poses, blind=blind)
+
+    def per(a):
+        return np.asarray(a).reshape(n, T)
+    return TrialResult(per(res.fitness).mean(1), per(res.lap).mean(1), per(res.crashed).mean(1),
+                       per(res.samples).sum(1), per(res.growth_ticks)[:, 0], per(res.neurons)[:, 0])

@@ -242,3 +242,31 @@ def test_start_poses_replace_the_worlds_start():
     b = evaluate(segs, moved, [4], p, trace_robot=0)
     assert np.allclose(a.trace.poses[0], pose) and np.array_equal(a.trace.poses, b.trace.poses)
     assert a.fitness[0] == b.fitness[0] and a.samples[0] == b.samples[0]
+
+
+def test_trials_score_each_individual_by_its_own_poses_and_seeds_only():
+    from host.robot.episode import evaluate_trials
+    from host.robot.trials import TrialParams, start_pose, trial_seed
+    p = EpisodeParams(max_samples=150, trials=TrialParams(trials=3))
+    segs = random_chromosomes(BrainInterface().config, 4, np.random.default_rng(9), seed_probability=0.1)
+    world = default_world()
+    all4 = evaluate_trials(segs, world, p, 5, 2, [10, 11, 12, 13])
+    two = evaluate_trials(segs[[2, 0]], world, p, 5, 2, [12, 10])
+    assert two.fitness.tolist() == all4.fitness[[2, 0]].tolist()
+    assert two.samples.tolist() == all4.samples[[2, 0]].tolist()
+    # the mean of three single evaluations from the documented poses and seeds
+    one = [evaluate(segs[1:2], world, [trial_seed(5, 2, 11, k)], p,
+                    poses=[start_pose(world, p.trials, 5, 2, 11, k)]) for k in range(3)]
+    assert all4.fitness[1] == pytest.approx(np.mean([r.fitness[0] for r in one]), abs=0)
+    assert all4.lap_rate[1] == np.mean([r.lap[0] for r in one])
+    assert all4.samples[1] == sum(int(r.samples[0]) for r in one)
+    # fresh trials are other poses
+    fresh = evaluate_trials(segs, world, p, 5, 2, [10, 11, 12, 13], trials=2, first_trial=1000)
+    assert fresh.samples.tolist() != all4.samples.tolist()
+
+
+def test_trial_parameters_are_recorded_and_read_back():
+    from host.robot.trials import TrialParams
+    p = EpisodeParams(trials=TrialParams(5, 10, 20, 30))
+    assert EpisodeParams.from_dict(p.to_dict()) == p
+    assert EpisodeParams.from_dict({}).trials == TrialParams()
