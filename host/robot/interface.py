@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from machine.config import NEURON_ACTIVITIES
 from machine import MachineConfig
 from machine.errors import ConfigError, InputError
 from machine.geometry import parse_size
@@ -53,6 +54,9 @@ class InterfaceParams:
     motor_speed: int = 5                             # |motor command| in speed units
     burst_steps: int = 16                            # signaling steps per sensor sample
     max_growth_ticks: int = 256
+    #: what an output neuron contributes to its channel: "fired" (+1 a firing: 0 or +5 only)
+    #: or "input" (its signed input: forwards and backwards; machine.MachineConfig)
+    neuron_activity: str = "fired"
 
     def __post_init__(self):
         size = parse_size(self.size, "interface parameter size")
@@ -108,6 +112,9 @@ class InterfaceParams:
         _int(self.motor_speed, "motor_speed", 1, 100)
         _int(self.burst_steps, "burst_steps", 1, 1 << 16)
         _int(self.max_growth_ticks, "max_growth_ticks", 1, 65535)
+        if self.neuron_activity not in NEURON_ACTIVITIES:
+            raise ConfigError(f"interface parameter neuron_activity must be one of "
+                              f"{', '.join(NEURON_ACTIVITIES)}, not {self.neuron_activity!r}")
 
     def to_dict(self):
         return {f.name: (list(v) if isinstance(v, tuple) else v)
@@ -166,7 +173,7 @@ class BrainInterface:
         self.config = MachineConfig(p.size, p.preset, input_cells=cells, channels=[top, bottom],
                                     channel_names=("left", "right"),
                                     max_growth_ticks=p.max_growth_ticks,
-                                    drive_max=max(p.drive, 1))
+                                    drive_max=max(p.drive, 1), neuron_activity=p.neuron_activity)
         self.input_sensor = np.array(sensor_of, np.int64)
         self.input_ring = np.array(ring_of, np.int64)
         self._sensors = np.array(p.sensors, np.int64)

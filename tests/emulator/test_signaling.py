@@ -643,3 +643,33 @@ def test_same_seed_same_signaling(preset, seed):
         return [st_.burst(np.full((3, 2), v), 10) for v in (1, 3, 0)], st_.phenotype()
     (a, pa), (b, pb) = run(), run()
     assert all(np.array_equal(x, y) for x, y in zip(a, b)) and pa == pb
+
+
+# --- neuron_activity "input": a neuron output can be negative, zero or positive ----------------
+
+def _signed_output_case(activity):
+    """N1 (gate E) fires from its drive: +1 into its E axon, -1 into its W axon.  Neuron P,
+    west of the W axon, receives the -1; neuron Q, east of the E axon, the +1; neuron Z, far
+    away, nothing.  Channels: P, Z, Q (each a neuron with gate N, dendrites W E S T B)."""
+    size = (7, 3, 1)
+    cells = {(3, 1, 0): (NEURON, E), (2, 1, 0): (AXON, E), (4, 1, 0): (AXON, W),
+             (1, 1, 0): (NEURON, N), (5, 1, 0): (NEURON, N), (0, 0, 0): (NEURON, N)}
+    cfg = MachineConfig(size, "cho-song", input_cells=[(3, 1, 0)],
+                        channels=[[(1, 1, 0)], [(0, 0, 0)], [(5, 1, 0)]], neuron_activity=activity)
+    return cfg, SignalState(cfg, make_phenotype(size, cells), np.zeros(cfg.n_cells, np.uint16))
+
+
+def test_a_neuron_output_counts_its_signed_input():
+    cfg, st_ = _signed_output_case("input")
+    out = st_.burst([[3]], 6)[0].tolist()
+    assert out[0] < 0 and out[1] == 0 and out[2] > 0
+    # the interface's motor command is motor_speed * sign(sum): -5, 0 and +5
+    from host.robot.interface import BrainInterface
+    assert BrainInterface().motor_commands(np.array([[out[0], out[1]], [out[2], out[1]]])).tolist() == \
+        [[-5, 0], [5, 0]]
+
+
+def test_with_fired_activity_the_same_neurons_count_only_firings():
+    cfg, st_ = _signed_output_case("fired")
+    out = st_.burst([[3]], 6)[0].tolist()
+    assert out[0] >= 0 and out[1] == 0 and out[2] >= 0
