@@ -3,9 +3,10 @@ default experiment's wall time.
 
 One *sample* is one robot's sense -> drives -> one signaling burst -> motors -> move ->
 fitness.  The fixed workload is generation 0 of the default experiment (100 random
-chromosomes, seed 0, default world and parameters) evaluated in this process, first on the
-compiled engine (``samples_per_s``, warm JIT cache), then on the numpy golden model
-(``golden_samples_per_s``) in the same run; both must give the same results, and
+chromosomes, seed 0, default world and parameters) evaluated in this process, first
+compiled (the engine device and the compiled robot loop: ``samples_per_s``, warm JIT
+cache), then by the references (the numpy golden model and the numpy/pymunk robot loop:
+``golden_samples_per_s``) in the same run; both must give the same results, and
 ``speedup`` is their ratio.  Figures are medians of several runs.  Then the default
 experiment (``cbm evolve``: population 100, 30 generations, 2 workers, the engine) is timed
 end to end, run-folder writing and final figures included (``--quick``: 3 generations, and
@@ -15,6 +16,7 @@ the 30-generation time projected from them).  The last line printed is a JSON ob
 """
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
@@ -30,6 +32,12 @@ import numpy as np  # noqa: E402
 from host.evolution.experiment import (EvolutionConfig, evaluate_population, run_evolution, # noqa: E402
                                        SerialEvaluator)
 from host.evolution.ga import initial_population  # noqa: E402
+
+
+def _reference(cfg):
+    """The same configuration on the reference robot loop (numpy rays, pymunk crashes)."""
+    ep = dataclasses.replace(cfg.episode, robot=dataclasses.replace(cfg.episode.robot, caster="numpy"))
+    return dataclasses.replace(cfg, episode=ep)
 
 
 def _timed_workload(cfg, pop, device, repeats):
@@ -52,7 +60,7 @@ def main(argv=None):
     repeats = 3 if args.quick else 5
     evaluate_population(cfg, pop[:2], 0, SerialEvaluator(), "engine")      # compile / load the JIT cache
     t_engine, res = _timed_workload(cfg, pop, "engine", repeats)
-    t_golden, ref = _timed_workload(cfg, pop, "emulator", max(1, repeats - 2))
+    t_golden, ref = _timed_workload(_reference(cfg), pop, "emulator", max(1, repeats - 2))
     for key in ref:
         if not np.array_equal(res[key], ref[key]):
             raise SystemExit(f"the engine's {key} differ from the golden model's: not benchmarking")

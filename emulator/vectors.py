@@ -23,13 +23,14 @@ import numpy as np
 from machine.chromosome import random_chromosomes, pack_segments, validate_segments
 from machine.config import MachineConfig
 from machine.errors import CbmError, FileFormatError
-from machine.files import read_json
+from machine.files import read_json, write_atomic
 from .growth import grow
 from machine.phenotype import word_bits
 from machine.presets import get_preset
 from .signaling import SignalState
 
 __all__ = ["VectorCase", "Burst", "generate_cases", "write_vectors", "load_vectors", "load_case",
+           "packaged_vectors",
            "check_case", "FORMAT", "FORMAT_VERSION"]
 
 FORMAT = "cbm-vectors"
@@ -245,33 +246,49 @@ def write_case(case: VectorCase, folder):
         "signal.hex": _hex_lines(case.signal_words, wbits),
     }
     for fname, text in files.items():
-        with open(os.path.join(folder, fname), "w", newline="\n") as f:
-            f.write(text)
+        write_atomic(os.path.join(folder, fname), text)
 
 
 def write_vectors(out_dir, cases=None):
-    """Write every case and ``index.json`` into ``out_dir``; returns the case names."""
+    """Write every case and ``index.json`` (last) into ``out_dir``; returns the case names.
+
+    Every file is written atomically, so an interrupted write leaves each file old or new.
+    """
     cases = generate_cases() if cases is None else cases
     os.makedirs(out_dir, exist_ok=True)
     for case in cases:
         write_case(case, os.path.join(out_dir, case.name))
     index = {"format": FORMAT, "version": FORMAT_VERSION, "cases": [c.name for c in cases]}
-    with open(os.path.join(out_dir, "index.json"), "w", newline="\n") as f:
-        f.write(_json_text(index))
+    write_atomic(os.path.join(out_dir, "index.json"), _json_text(index))
     return [c.name for c in cases]
 
 
-def _read_hex(path, count, width_bits, what):
-    if not os.path.exists(path):
+def packaged_vectors():
+    """The folder of the toolkit's own golden vectors (``sim_vectors/`` beside its packages),
+    wherever the command is run from; a ``FileFormatError`` when the installation lacks it."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    folder = os.path.join(root, "sim_vectors")
+    if not os.path.isfile(os.path.join(folder, "index.json")):
+        raise FileFormatError(f"the toolkit's golden vectors are not installed (no {folder}); "
+                              f"give the vector folder with --out DIR")
+    return folder
+
+
+def _read_hex(path, count, width_bits, what, source="case.json"):
+    if not os.path.isfile(path):
         raise FileFormatError(f"{path}: {what} file is missing")
     try:
-        with open(path) as f:
-            lines = f.read().split()
-        vals = np.array([int(v, 16) for v in lines], np.int64)
-    except (ValueError, UnicodeDecodeError):
+        with open(path, "rb") as f:
+            lines = f.read().decode("ascii").split()
+        if any(not all(c in "0123456789abcdefABCDEF" for c in v) for v in lines):
+            raise ValueError
+        vals = np.array([int(v, 16) for v in lines], np.int64) if lines else np.zeros(0, np.int64)
+    except (ValueError, UnicodeDecodeError, OverflowError):
         raise FileFormatError(f"{path}: {what} file holds a line that is not a hex number") from None
+    except OSError as e:
+        raise FileFormatError(f"{path}: cannot read the {what} file ({e.strerror or e})") from None
     if vals.size != count:
-        raise FileFormatError(f"{path}: {what} file has {vals.size} values, expected {count}")
+        raise FileFormatError(f"{path}: {what} file has {vals.size} values, {source} expects {count}")
     if vals.size and (vals.min() < 0 or vals.max() >= 1 << width_bits):
         raise FileFormatError(f"{path}: {what} file holds a value wider than {width_bits} bits")
     return vals.astype(np.uint16)
@@ -284,9 +301,40 @@ def _read_meta(path, what):
     meta = read_json(path, f"vector {what}")
     if meta.get("format") != FORMAT:
         raise FileFormatError(f"{path}: not a vector {what} (format is not {FORMAT!r})")
-    if meta.get("version") != FORMAT_VERSION:
-        raise FileFormatError(f"{path}: unsupported vector format version {meta.get('version')!r}")
+    v = meta.get("version")
+    if not isinstance(v, int) or isinstance(v, bool) or v != FORMAT_VERSION:
+        raise FileFormatError(f"{path}: unsupported vector format version {v!r}")
     return meta
+
+
+def _field(d, key, kind, where):
+    """``d[key]`` checked to be of ``kind`` ("int" >= 0, "bool", "str", "list", "dict")."""
+    if not isinstance(d, dict):
+        raise FileFormatError(f"{where} must be an object")
+    if key not in d:
+        raise FileFormatError(f"missing field {key!r}")
+    v = d[key]
+    ok = {"int": isinstance(v, int) and not isinstance(v, bool) and v >= 0,
+          "bool": isinstance(v, bool), "str": isinstance(v, str),
+          "list": isinstance(v, list), "dict": isinstance(v, dict)}[kind]
+    if not ok:
+        want = {"int": "a non-negative integer", "bool": "true or false", "str": "a string",
+                "list": "a list", "dict": "an object"}[kind]
+        raise FileFormatError(f"{where}.{key} must be {want}, not {json.dumps(v)[:40]}")
+    return v
+
+
+def _ints(v, where):
+    if not isinstance(v, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in v):
+        raise FileFormatError(f"{where} must be a list of integers")
+    return list(v)
+
+
+def _file_name(d, key, default, where):
+    name = d.get(key, default)
+    if not isinstance(name, str) or not name or os.path.basename(name) != name or name in (".", ".."):
+        raise FileFormatError(f"{where}.{key} must be a file name in the case folder, not {name!r}")
+    return name
 
 
 def load_case(folder) -> VectorCase:
@@ -294,37 +342,55 @@ def load_case(folder) -> VectorCase:
     path = os.path.join(folder, "case.json")
     meta = _read_meta(path, "case")
     try:
+        name = _field(meta, "name", "str", "case")
+        desc = meta.get("description", "")
+        if not isinstance(desc, str):
+            raise FileFormatError("case.description must be a string")
+        if not isinstance(meta.get("config"), dict):
+            raise FileFormatError("missing field 'config'" if "config" not in meta else
+                                  "case.config must be an object")
         cfg = MachineConfig.from_dict(meta["config"])
-        g, s = meta["growth"], meta["signal"]
-        ticks, stable = int(g["ticks"]), bool(g["stable"])
-        bursts = [Burst(int(b["steps"]), [int(v) for v in b["drives"]], [int(v) for v in b["channels"]])
-                  for b in s["bursts"]]
-        name, desc = meta["name"], meta.get("description", "")
-    except KeyError as e:
-        raise FileFormatError(f"{path}: missing field {e}") from None
-    except (TypeError, ValueError, CbmError) as e:
+        g = _field(meta, "growth", "dict", "case")
+        s = _field(meta, "signal", "dict", "case")
+        ticks, stable = _field(g, "ticks", "int", "growth"), _field(g, "stable", "bool", "growth")
+        bursts = []
+        for k, b in enumerate(_field(s, "bursts", "list", "signal")):
+            w = f"signal.bursts[{k}]"
+            bursts.append(Burst(_field(b, "steps", "int", w), _ints(_field(b, "drives", "list", w), f"{w}.drives"),
+                                _ints(_field(b, "channels", "list", w), f"{w}.channels")))
+        files = (_file_name(meta, "genotype_file", "genotype.hex", "case"),
+                 _file_name(g, "words_file", "growth.hex", "growth"),
+                 _file_name(s, "words_file", "signal.hex", "signal"))
+    except FileFormatError as e:
         raise FileFormatError(f"{path}: {e}") from None
+    except (TypeError, ValueError, CbmError) as e:
+        raise FileFormatError(f"{path}: {' '.join(str(e).split())[:160]}") from None
     for b in bursts:
         if len(b.drives) != cfg.n_inputs or len(b.channels) != cfg.n_channels:
             raise FileFormatError(f"{path}: a burst's drives or channels do not match the configuration")
     N = cfg.n_cells
     wbits = word_bits(cfg.preset.acc_bits)
-    segs = _read_hex(os.path.join(folder, meta.get("genotype_file", "genotype.hex")), N,
-                     cfg.preset.segment_bits, "genotype")
-    gw = _read_hex(os.path.join(folder, g.get("words_file", "growth.hex")), ticks * N, wbits, "growth")
+    if ticks * N > 1 << 26 or sum(b.steps for b in bursts) * N > 1 << 26:
+        raise FileFormatError(f"{path}: implausibly many growth ticks or signaling steps")
+    segs = _read_hex(os.path.join(folder, files[0]), N, cfg.preset.segment_bits, "genotype")
+    gw = _read_hex(os.path.join(folder, files[1]), ticks * N, wbits, "growth")
     steps = sum(b.steps for b in bursts)
-    sw = _read_hex(os.path.join(folder, s.get("words_file", "signal.hex")), steps * N, wbits, "signal")
+    sw = _read_hex(os.path.join(folder, files[2]), steps * N, wbits, "signal")
     return VectorCase(name, desc, cfg, segs, gw.reshape(ticks, N), ticks, stable, bursts,
                       sw.reshape(steps, N))
 
 
 def load_vectors(folder):
     """All cases listed in ``folder/index.json``."""
+    if not os.path.isdir(folder):
+        raise FileFormatError(f"vector folder {folder} does not exist")
     path = os.path.join(folder, "index.json")
     index = _read_meta(path, "index")
-    if not isinstance(index.get("cases"), list):
-        raise FileFormatError(f"{path}: not a vector index (no list of cases)")
-    return [load_case(os.path.join(folder, name)) for name in index["cases"]]
+    cases = index.get("cases")
+    if not isinstance(cases, list) or not all(
+            isinstance(c, str) and c and os.path.basename(c) == c and c not in (".", "..") for c in cases):
+        raise FileFormatError(f"{path}: not a vector index (no list of case folder names)")
+    return [load_case(os.path.join(folder, name)) for name in cases]
 
 
 def check_case(case: VectorCase):

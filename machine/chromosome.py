@@ -5,15 +5,17 @@ bits 7..12 sign mask S (codi-1bit only).  Arrays of segments are ``uint16`` with
 last, so ``(N,)`` is one chromosome and ``(B, N)`` a population.
 """
 
+import json
 import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from .config import MachineConfig
-from .errors import ChromosomeError, FileFormatError
+from .errors import ChromosomeError, ConfigError, FileFormatError
 from .checks import check_int
 from .files import read_json, read_npz, write_json, write_npz
+from .geometry import parse_size
 from .presets import get_preset
 
 __all__ = ["GROWTH_MASK", "NS_BIT", "SIGN_SHIFT", "pack_segments", "unpack_segments",
@@ -118,7 +120,7 @@ class Chromosome:
     preset: str = "cho-song"
 
     def __post_init__(self):
-        self.size = tuple(int(v) for v in self.size)
+        self.size = parse_size(self.size, "chromosome size")
         preset = get_preset(self.preset)
         self.preset = preset.name
         self.segments = validate_segments(self.segments, MachineConfig(self.size, preset), batched=False)
@@ -174,21 +176,48 @@ class Chromosome:
             if not isinstance(segments, list) or not all(
                     isinstance(v, int) and not isinstance(v, bool) for v in segments):
                 raise FileFormatError(f"{path}: 'segments' must be a list of integers")
+            wide = next((k for k, v in enumerate(segments) if not 0 <= v < 1 << 31), None)
+            if wide is not None:
+                raise ChromosomeError(f"{path}: segment {wide} has value {_brief(segments[wide])}, "
+                                      f"not a segment value")
             segments = np.array(segments, np.int64)
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise FileFormatError(f"{path} is not a chromosome file (format is not {FORMAT!r})")
-        if meta.get("version") != FORMAT_VERSION:
+        if not _is_int(meta.get("version")) or meta.get("version") != FORMAT_VERSION:
             raise FileFormatError(
-                f"{path}: unsupported chromosome format version {meta.get('version')!r} "
+                f"{path}: unsupported chromosome format version {_brief(meta.get('version'))} "
                 f"(this toolkit reads version {FORMAT_VERSION})")
         for key in ("preset", "size"):
             if key not in meta:
                 raise FileFormatError(f"{path}: chromosome file lacks {key!r}")
+        size = meta["size"]
+        if not isinstance(size, list) or len(size) != 3 or not all(_is_int(v) for v in size):
+            hint = " (write it as a list, [8, 8, 8])" if isinstance(size, str) else ""
+            raise FileFormatError(f"{path}: 'size' must be a list of three positive integers "
+                                  f"like [8, 8, 8], not {_brief(size)}{hint}")
+        if not isinstance(meta["preset"], str):
+            raise FileFormatError(f"{path}: 'preset' must be a preset name, not {_brief(meta['preset'])}")
+        bits = meta.get("segment_bits")
+        if bits is not None and not _is_int(bits):
+            raise FileFormatError(f"{path}: 'segment_bits' must be an integer, not {_brief(bits)}")
         try:
-            chrom = cls(segments, meta["size"], meta["preset"])
-        except (ChromosomeError, ValueError, TypeError) as e:
+            chrom = cls(segments, size, meta["preset"])
+        except (ChromosomeError, ConfigError) as e:
             raise ChromosomeError(f"{path}: {e}") from None
         if meta.get("segment_bits", chrom.segment_bits) != chrom.segment_bits:
             raise ChromosomeError(
                 f"{path}: segment_bits {meta['segment_bits']} does not match preset {chrom.preset!r}")
         return chrom
+
+
+def _is_int(v):
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _brief(v, limit=40):
+    """``v`` as JSON text (as the file spells it), cut short for an error message."""
+    try:
+        text = json.dumps(v)
+    except (TypeError, ValueError):
+        text = repr(v)
+    return text if len(text) <= limit else text[:limit - 3] + "..."

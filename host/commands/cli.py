@@ -2,7 +2,9 @@
 
 Each subcommand lives in its own module that defines ``configure(parser)`` and
 ``main(args) -> int``; this file only dispatches.  A user error (``CbmError``, a missing
-file, an unwritable folder) prints one line on stderr and exits with status 2.
+file, an unwritable folder, a malformed option) prints one line on stderr and exits with
+status 2.  An option's value may start with ``-`` (``--size -8x8x8`` is read as
+``--size=-8x8x8``, and refused by the option's own check, not by the parser).
 """
 
 import argparse
@@ -20,18 +22,66 @@ COMMANDS = {
     "replay": ("host.commands.replay", "run one robot with a chromosome and plot its run"),
     "evolve": ("host.commands.evolve", "run the paper's evolution experiment"),
     "synth": ("host.commands.synth", "synthesise and place the machine for an FPGA"),
+    "build": ("host.commands.build", "build the serial machine's bitstream for a board"),
 }
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
-        self.print_usage(sys.stderr)
-        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        """One line (no usage block), exit status 2."""
+        message = " ".join(str(message).split())
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
         sys.exit(2)
+
+
+def version():
+    """The installed toolkit's version."""
+    from importlib import metadata
+    try:
+        return metadata.version("cam-brain-toolkit")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def _value_options(parser):
+    """``(options taking one value, every option string)`` of a parser and its subparsers."""
+    takes, every = set(), set()
+    todo = [parser]
+    while todo:
+        p = todo.pop()
+        for a in p._actions:
+            every.update(a.option_strings)
+            if a.option_strings and a.nargs is None and not isinstance(a, argparse._VersionAction):
+                takes.update(o for o in a.option_strings if o.startswith("--"))
+            if isinstance(a, argparse._SubParsersAction):
+                todo.extend(a.choices.values())
+    return takes, every
+
+
+def join_dash_values(parser, argv):
+    """``--opt -value`` as ``--opt=-value`` where ``-value`` is no option, so that the
+    option's own check judges the value (argparse would take it for an unknown option)."""
+    takes, every = _value_options(parser)
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--":
+            out += argv[i:]
+            break
+        nxt = argv[i + 1] if i + 1 < len(argv) else None
+        if a in takes and nxt is not None and nxt.startswith("-") and len(nxt) > 1 \
+                and nxt.split("=", 1)[0] not in every:
+            out.append(f"{a}={nxt}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
 
 
 def build_parser():
     parser = _Parser(prog="cbm", description="CAM-Brain style evolvable hardware toolkit")
+    parser.add_argument("--version", action="version", version=f"cbm (cam-brain-toolkit) {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, (modname, help_) in COMMANDS.items():
         try:
@@ -48,7 +98,11 @@ def build_parser():
 
 def main(argv=None):
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = parser.parse_args(join_dash_values(parser, argv))
+    except SystemExit as e:                  # --help, --version, or a one-line parse error
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
     if not getattr(args, "_main", None):
         parser.print_help()
         return 2

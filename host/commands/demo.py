@@ -4,6 +4,8 @@ import numpy as np
 
 from machine import MachineConfig, random_chromosomes
 from emulator import grow, SignalState
+from machine.checks import check_int
+from machine.geometry import parse_size
 from machine.presets import preset_names
 
 
@@ -16,6 +18,12 @@ def configure(p):
 
 
 def main(args):
+    check_int(args.seed, "--seed", lo=0)
+    check_int(args.steps, "--steps", 0, 1 << 20)
+    parse_size(args.size, "--size")
+    if args.png:
+        from host.plots.figures import check_figure_path
+        check_figure_path(args.png, "--png")
     cfg = MachineConfig(args.size, args.preset, input_cells=[(0, 0, 0)], channels=[[(0, 0, 0)]])
     X, Y, Z = cfg.size
     cells = [(x, y, z) for z in range(Z) for y in range(Y) for x in range(X)]

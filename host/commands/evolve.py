@@ -15,7 +15,10 @@ from host.robot.episode import EpisodeParams
 from host.evolution.experiment import EvolutionConfig, run_evolution
 from host.evolution.ga import GAParams
 from host.evolution.runfolder import RunFolder, RunFolderError
-from host.robot.world import DEFAULT_WORLD
+from host.robot.world import DEFAULT_WORLD, world_names
+from host.evolution.cluster import DEFAULT_TIMEOUT
+from host.evolution.experiment import check_dask_timeout
+from machine.geometry import parse_size
 
 #: option -> (where it lives in EvolutionConfig.to_dict(), default)
 RESULT_OPTIONS = {
@@ -38,7 +41,8 @@ def configure(p):
     g.add_argument("--generations", type=int, help="generations to run (default 30)")
     g.add_argument("--population", type=int, help="population size (default 100)")
     g.add_argument("--seed", type=int, help="run seed (default 0)")
-    g.add_argument("--world", help=f"packaged world name or world .json file (default {DEFAULT_WORLD})")
+    g.add_argument("--world", help=f"packaged world ({', '.join(world_names())}) or a world .json "
+                                   f"file (default {DEFAULT_WORLD})")
     g.add_argument("--mutation-rate", type=float, help=f"per-segment mutation probability "
                    f"(default {GAParams.mutation_rate})")
     g.add_argument("--crossover-rate", type=float, help=f"pair crossover probability "
@@ -56,6 +60,8 @@ def configure(p):
     r.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: the number of CPUs)")
     r.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler instead")
+    r.add_argument("--dask-timeout", metavar="SECONDS", type=float, default=DEFAULT_TIMEOUT,
+                   help=f"how long the Dask scheduler may take to answer (default {DEFAULT_TIMEOUT:g})")
     r.add_argument("--device", default="engine",
                    help=f"where the CoDi machine runs: {', '.join(DEVICES)} (same results; default engine, "
                         f"the compiled model; emulator is the numpy golden model)")
@@ -75,6 +81,8 @@ def _given(args):
 
 
 def build_config(args):
+    if args.size is not None:
+        parse_size(args.size, "--size")
     v = {k: (_given(args).get(k, default)) for k, (_, default) in RESULT_OPTIONS.items()}
     iface = InterfaceParams(size=v["size"], preset=v["preset"], burst_steps=v["burst_steps"])
     episode = EpisodeParams(interface=iface, max_samples=v["max_samples"])
@@ -103,10 +111,25 @@ def _check_resume(args):
                                  f"resume it without {opt} or start a new run with --out")
 
 
+def _written(folder, rels):
+    """The files a run wrote, for the final message: every name, runs of best/ files joined."""
+    gens = [r for r in rels if r.startswith("best" + os.sep)]
+    others = [r for r in rels if r not in gens]
+    names = others[:]
+    if gens:
+        at = rels.index(gens[0])
+        at = len([r for r in rels[:at] if r not in gens])
+        run = gens[0] if len(gens) == 1 else f"{gens[0]} .. {os.path.basename(gens[-1])} ({len(gens)} files)"
+        names.insert(at, run)
+    return f"wrote in {folder}: " + ", ".join(names)
+
+
 def main(args):
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1, not {workers}")
+    if args.dask:
+        check_dask_timeout(args.dask_timeout)
     if args.resume:
         if args.out:
             raise ConfigError("give either --out (a new run) or --resume (an old one), not both")
@@ -115,12 +138,14 @@ def main(args):
     else:
         config = build_config(args)
         folder = args.out or os.path.join("runs", f"seed-{config.seed}")
+    written = []
     rows = run_evolution(folder, config, resume=bool(args.resume), workers=workers, dask=args.dask,
-                         device=args.device, progress=not args.no_progress, lanes=args.lanes)
+                         device=args.device, progress=not args.no_progress, lanes=args.lanes,
+                         dask_timeout=args.dask_timeout, written=written)
     first = next((r["generation"] for r in rows if r["laps"] > 0), None)
     last = rows[-1]
     print(f"run folder {folder}: {len(rows)} generations, best fitness {last['best']:.3f} "
           f"(mean {last['mean']:.3f}) in the last one; "
           + (f"first lap in generation {first}" if first is not None else "no lap"))
-    print(f"wrote {os.path.join(folder, 'fitness.png')}, trajectory.png, activations.png, best.json")
+    print(_written(folder, written))
     return 0

@@ -10,20 +10,21 @@ import dataclasses
 import os
 
 from machine import Chromosome, Design
-from machine.errors import CbmError, ConfigError
-from machine.files import read_json
+from machine.checks import check_int
+from machine.errors import CbmError, ChromosomeError, ConfigError
+from machine.files import check_output_folder, read_json
 from host.robot.interface import BrainInterface
-from host.device import get_backend
+from host.device import check_device, get_backend
 from host.robot.episode import EpisodeParams
-from host.robot.record import replay
-from host.robot.world import DEFAULT_WORLD, load_world
+from host.robot.record import FILES, replay
+from host.robot.world import DEFAULT_WORLD, load_world, world_names
 
 
 def configure(p):
     p.add_argument("chromosome", help="chromosome file (.json or .npz)")
     p.add_argument("--world", default=None,
-                   help=f"packaged world name or world .json file (default {DEFAULT_WORLD}, or the "
-                        f"run's world with --params RUN/config.json)")
+                   help=f"packaged world ({', '.join(world_names())}) or a world .json file "
+                        f"(default {DEFAULT_WORLD}, or the run's world with --params RUN/config.json)")
     p.add_argument("--seed", type=int, default=0, help="the robot's noise seed (default 0)")
     p.add_argument("--samples", type=int, default=None,
                    help="maximum number of sensor samples (default: the parameters' max_samples)")
@@ -46,16 +47,25 @@ def _load_params(path):
     if path is None:
         return EpisodeParams(), None
     d = read_json(path, "parameters")
-    world = None
     if isinstance(d, dict) and d.get("format") == "cbm-evolution":
-        d, world = d.get("episode", {}), d.get("world")
+        from host.evolution.experiment import EvolutionConfig
+        run = EvolutionConfig.from_dict(d, path)         # the whole run configuration checked
+        return run.episode, run.world.to_dict()
     try:
-        return EpisodeParams.from_dict(d), world
+        return EpisodeParams.from_dict(d), None
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
+    except (TypeError, ValueError) as e:      # a value of the wrong kind deep inside
+        raise ConfigError(f"{path}: {' '.join(str(e).split())[:160]}") from None
 
 
 def main(args):
+    # every argument and input file is checked before --out is created or touched
+    check_int(args.seed, "--seed", lo=0)
+    if args.samples is not None:
+        check_int(args.samples, "--samples", 1, 10_000_000)
+    check_device(args.device)
+    check_output_folder(args.out, "--out")
     params, run_world = _load_params(args.params)
     if args.samples is not None:
         params = dataclasses.replace(params, max_samples=args.samples)
@@ -69,21 +79,21 @@ def main(args):
         world = load_world(args.world or DEFAULT_WORLD)
     chrom = Chromosome.load(args.chromosome)
     cfg = BrainInterface(params.interface).config
-    segments = chrom.check_config(cfg)
+    try:
+        segments = chrom.check_config(cfg)
+    except CbmError as e:
+        raise ChromosomeError(f"{args.chromosome}: {e}") from None
     backend = get_backend(args.device, args.lanes)
     if args.lanes is not None:
         Design(cfg, args.lanes)                # refuse bad lanes before anything is written
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise CbmError(f"--out {args.out} exists and is not a folder")
     os.makedirs(args.out, exist_ok=True)
     res = replay(segments, world, args.seed, params, args.out, backend=backend,
                  extra={"chromosome": os.path.abspath(args.chromosome), "device": args.device})
-    fit, lap, crashed, n = float(res.fitness[0]), bool(res.lap[0]), bool(res.crashed[0]), int(res.samples[0])
-    end = "lap completed" if lap else "crashed" if crashed else "sample limit reached"
+    T = params.trials.trials
     print(f"world {world.name}, seed {args.seed}, device {args.device}"
-          f"{', no noise' if args.no_noise else ''}: "
-          f"fitness {fit:.4f}, {end} after {n} samples "
+          f"{', no noise' if args.no_noise else ''}: {T} trial{'s' if T > 1 else ''}, "
+          f"mean fitness {float(res.fitness[0]):.4f}, laps {round(float(res.lap_rate[0]) * T)}/{T}, "
+          f"crashes {round(float(res.crash_rate[0]) * T)}/{T}, {int(res.samples[0])} samples "
           f"(growth {int(res.growth_ticks[0])} ticks)")
-    print("wrote " + ", ".join(os.path.join(args.out, f) for f in
-                               ("trajectory.png", "activations.png", "module.png", "trace.json")))
+    print("wrote " + ", ".join(os.path.join(args.out, f) for f in FILES))
     return 0

@@ -19,6 +19,7 @@ import numpy as np
 from machine import Chromosome
 from emulator import SignalState, grow
 from machine.errors import InputError
+from machine.files import atomic_output, check_output_file
 from host.commands.options import add_machine_options, config_from_args, parse_lanes
 from host.device.protocol import Protocol
 from machine import Design
@@ -60,6 +61,8 @@ def main(args):
     if len(drives) == 1 and cfg.n_inputs != 1:
         drives = drives * cfg.n_inputs
     request = Protocol(Design(cfg, lanes)).signal(drives, steps)   # validates lanes, drives, steps
+    if args.vcd:
+        check_output_file(args.vcd, "--vcd", error=InputError)
     machine = Machine(Design(cfg, lanes))
     X, Y, Z = cfg.size
     print(f"{args.chromosome}: {X}x{Y}x{Z} {cfg.preset.name}; machine with {lanes} "
@@ -86,7 +89,11 @@ def main(args):
         log["cycles"] = drv.cycle
 
     t0 = time.perf_counter()
-    simulate(machine, run, vcd=args.vcd)
+    if args.vcd:
+        with atomic_output(args.vcd) as tmp:    # the waveform appears whole, or not at all
+            simulate(machine, run, vcd=tmp)
+    else:
+        simulate(machine, run)
     dt = time.perf_counter() - t0
 
     gr = log["grow"]

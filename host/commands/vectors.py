@@ -7,14 +7,17 @@
 
 import os
 
+from machine.checks import check_int
 from machine.errors import CbmError
-from emulator.vectors import write_vectors, load_vectors
+from machine.files import check_output_folder
+from emulator.vectors import write_vectors, load_vectors, packaged_vectors
 
 
 def configure(p):
     p.add_argument("--out", metavar="DIR", help="folder to write the vector set into (or to replay/export)")
     p.add_argument("--replay", metavar="SIMULATOR",
-                   help="replay the set in --out (default sim_vectors) on: emulator, sim, verilator, icarus")
+                   help="replay the set in --out (default: the toolkit's own sim_vectors, wherever "
+                        "cbm runs) on: emulator, sim, verilator, icarus")
     p.add_argument("--check", action="store_true", help="the same as --replay emulator")
     p.add_argument("--export", metavar="DIR",
                    help="write, per case, the host-protocol word streams (cmd.hex, expect.hex), the "
@@ -23,18 +26,16 @@ def configure(p):
 
 
 def _cases(args):
-    folder = args.out or "sim_vectors"
-    return load_vectors(folder)
+    return load_vectors(args.out if args.out else packaged_vectors())
 
 
 def _lanes(case, lanes):
     """The requested lanes, or 1 for a case whose X they do not divide."""
-    if lanes < 1:
-        raise CbmError(f"--lanes must be a positive integer, not {lanes}")
     return lanes if case.config.size[0] % lanes == 0 else 1
 
 
 def main(args):
+    check_int(args.lanes, "--lanes", lo=1, error=CbmError)
     replay = "emulator" if args.check else args.replay
     if replay:
         from host.device.vector_check import SIMULATORS, replay_case
@@ -49,8 +50,10 @@ def main(args):
             failed += bool(problems)
         return 1 if failed else 0
     if args.export:
+        check_output_folder(args.export, "--export")
+        cases = _cases(args)                   # every case read and checked before writing
         from host.toolchain.icarus import write_streams
-        for case in _cases(args):
+        for case in cases:
             n_cmd, n_rsp = write_streams(case, os.path.join(args.export, case.name), _lanes(case, args.lanes))
             print(f"{case.name}: {n_cmd} command words, {n_rsp} response words "
                   f"(iverilog -g2005 -s cbm_replay_tb -Pcbm_replay_tb.N_CMD={n_cmd} "
@@ -58,8 +61,7 @@ def main(args):
         return 0
     if not args.out:
         raise CbmError("give --out DIR to write the vectors, or --replay SIMULATOR / --export DIR")
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise CbmError(f"--out {args.out} exists and is not a folder")
+    check_output_folder(args.out, "--out")
     names = write_vectors(args.out)
     print(f"wrote {len(names)} cases to {args.out}: {', '.join(names)}")
     return 0

@@ -9,6 +9,7 @@ streams (``docs/machine.md``).  ``-o -`` writes to standard output.
 import sys
 
 from machine.errors import ConfigError
+from machine.files import check_output_file, write_atomic
 from host.commands.options import add_machine_options, config_from_args, parse_lanes
 from machine import Design
 
@@ -20,19 +21,18 @@ def configure(p):
 
 
 def main(args):
-    from hdl.verilog import convert  # Amaranth is imported only when needed
-
     cfg = config_from_args(args, args.size)
     lanes = parse_lanes(args.lanes)
-    text = convert(Design(cfg, lanes), name=args.name)
+    design = Design(cfg, lanes)                # every option checked before the slow part
+    if args.output != "-":
+        check_output_file(args.output, "output", error=ConfigError)
+    from hdl.verilog import convert  # Amaranth is imported only when needed
+
+    text = convert(design, name=args.name)
     if args.output == "-":
         sys.stdout.write(text)
         return 0
-    try:
-        with open(args.output, "w") as f:
-            f.write(text)
-    except IsADirectoryError:
-        raise ConfigError(f"output {args.output} is a directory") from None
+    write_atomic(args.output, text)
     X, Y, Z = cfg.size
     print(f"wrote {args.output}: module {args.name}, {X}x{Y}x{Z} {cfg.preset.name}, {lanes} "
           f"lane{'s' if lanes > 1 else ''}, {cfg.n_inputs} inputs, {cfg.n_channels} channels, "

@@ -8,6 +8,11 @@ pool or a Dask cluster) or interruptions: a resumed run reloads the checkpointed
 and continues with the same seeds.
 """
 
+import ctypes
+import os
+import signal
+import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -16,15 +21,18 @@ import multiprocessing
 import numpy as np
 
 from machine import Chromosome
-from machine.errors import CbmError, ConfigError
+from machine.chromosome import validate_segments
+from machine.errors import ChromosomeError, ConfigError
 from host.device import check_device, get_backend
 from machine.design import Design
-from host.robot.episode import EpisodeParams, evaluate
+from host.robot.episode import EpisodeParams, evaluate_trials
+from host.robot.trials import check_trials
+from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
 from .runfolder import RunFolder, RunFolderError, config_digest
 from host.robot.world import World, load_world
-from machine.checks import check_int
+from machine.checks import check_int, check_number
 
 __all__ = ["EvolutionConfig", "robot_seed", "evaluate_chunk", "evaluate_population", "run_evolution",
            "SerialEvaluator", "PoolEvaluator", "DaskEvaluator", "make_evaluator", "CONFIG_FORMAT"]
@@ -50,6 +58,7 @@ class EvolutionConfig:
         if s >= 2 ** 63:
             raise ConfigError(f"seed must be below 2**63, not {s!r}")
         object.__setattr__(self, "seed", s)
+        check_trials(self.world, self.episode.trials)     # the start jitter must keep off the walls
 
     def to_dict(self):
         return {"format": CONFIG_FORMAT, "version": CONFIG_VERSION,
@@ -58,15 +67,23 @@ class EvolutionConfig:
 
     @classmethod
     def from_dict(cls, d, source="config.json"):
+        """A configuration from its JSON form; every error names ``source``."""
         if not isinstance(d, dict) or d.get("format") != CONFIG_FORMAT:
             raise ConfigError(f"{source} is not an evolution configuration")
-        if d.get("version") != CONFIG_VERSION:
-            raise ConfigError(f"{source}: unsupported configuration version {d.get('version')!r}")
+        v = d.get("version")
+        if not isinstance(v, int) or isinstance(v, bool) or v != CONFIG_VERSION:
+            raise ConfigError(f"{source}: unsupported configuration version {v!r}")
+        missing = [k for k in ("episode", "ga", "world", "generations", "seed") if k not in d]
+        if missing:
+            raise ConfigError(f"{source} lacks {missing[0]!r}")
+        world = World.from_dict(d["world"], f"{source} world")
         try:
             return cls(EpisodeParams.from_dict(d["episode"]), GAParams.from_dict(d["ga"]),
-                       World.from_dict(d["world"], f"{source} world"), d["generations"], d["seed"])
-        except KeyError as e:
-            raise ConfigError(f"{source} lacks {e}") from None
+                       world, d["generations"], d["seed"])
+        except ConfigError as e:
+            raise ConfigError(f"{source}: {e}") from None
+        except (TypeError, ValueError) as e:       # a value of the wrong kind deep inside
+            raise ConfigError(f"{source}: {' '.join(str(e).split())[:160]}") from None
 
     @property
     def machine_config(self):
@@ -81,13 +98,35 @@ def robot_seed(seed, generation, index):
 
 def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices, device="engine",
                    lanes=None):
-    """Evaluate some individuals of a generation (runs in a worker process or on Dask)."""
+    """Evaluate some individuals of a generation on their trials (runs in a worker process
+    or on Dask): each one's fitness is the mean over its ``episode.trials`` trials."""
     world = World.from_dict(world_dict, "world")
     params = EpisodeParams.from_dict(episode_dict)
-    seeds = [robot_seed(seed, generation, i) for i in indices]
-    res = evaluate(np.asarray(segments), world, seeds, params, backend=get_backend(device, lanes))
-    return {"fitness": res.fitness, "lap": res.lap, "crashed": res.crashed, "samples": res.samples,
-            "growth_ticks": res.growth_ticks, "neurons": res.neurons}
+    res = evaluate_trials(np.asarray(segments), world, params, seed, generation, indices,
+                          backend=get_backend(device, lanes))
+    return {"fitness": res.fitness, "lap": res.lap, "lap_rate": res.lap_rate,
+            "crash_rate": res.crash_rate, "samples": res.samples, "growth_ticks": res.growth_ticks,
+            "neurons": res.neurons}
+
+
+#: the sensing check of a generation's best: its lap rate over this many fresh trials (start
+#: poses and noise never used in the evolution: trial numbers from ``FRESH_TRIAL``) with its
+#: sensors and blinded, every ``SENSING_EVERY`` generations and at the last
+SENSING_TRIALS = 10
+SENSING_EVERY = 5
+FRESH_TRIAL = 1_000_000
+
+
+def sensing_check(config, segments, generation, index, device="engine", lanes=None,
+                  trials=SENSING_TRIALS):
+    """``(sighted, blind)`` lap rates of one individual over fresh trials."""
+    out = []
+    for blind in (False, True):
+        r = evaluate_trials(np.asarray(segments)[None], config.world, config.episode, config.seed,
+                            generation, [index], backend=get_backend(device, lanes), trials=trials,
+                            first_trial=FRESH_TRIAL, blind=blind)
+        out.append(float(r.lap_rate[0]))
+    return tuple(out)
 
 
 class SerialEvaluator:
@@ -103,12 +142,44 @@ class SerialEvaluator:
         pass
 
 
+#: how often a pool worker checks that its parent still lives (seconds)
+PARENT_POLL_S = 0.5
+
+
+def _die_with_parent(parent_pid, poll=PARENT_POLL_S):
+    """Make this (worker) process end when ``parent_pid`` dies, however it dies.
+
+    On Linux the kernel sends SIGKILL when the parent goes (``PR_SET_PDEATHSIG``); on every
+    system a daemon thread polls ``os.getppid()`` and exits once the parent is gone.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))   # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:            # the parent died before we got here
+        os._exit(1)
+
+    def watch():
+        while True:
+            time.sleep(poll)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="cbm-parent-watchdog", daemon=True).start()
+
+
 class PoolEvaluator:
-    """A local process pool (``spawn``: workers share nothing with the parent)."""
+    """A local process pool (``spawn``: workers share nothing with the parent).
+
+    Every worker ends when the parent process dies, even by SIGKILL (``_die_with_parent``),
+    so no worker (nor the resource tracker they keep alive) outlives a killed run.
+    """
 
     def __init__(self, workers):
         self.n_workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_die_with_parent, initargs=(os.getpid(),))
 
     def map(self, fn, jobs):
         futs = {self._pool.submit(fn, *job): k for k, job in enumerate(jobs)}
@@ -119,35 +190,14 @@ class PoolEvaluator:
         self._pool.shutdown(cancel_futures=True)
 
 
-class DaskEvaluator:
-    """An existing Dask cluster (``distributed`` scheduler at ``address``)."""
-
-    def __init__(self, address):
-        try:
-            from distributed import Client
-        except ImportError:
-            raise CbmError("--dask needs the 'distributed' package: pip install distributed") from None
-        try:
-            self._client = Client(address, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as e:
-            raise CbmError(f"cannot reach the Dask scheduler at {address}: {e}") from None
-        self.n_workers = max(1, sum(w.get("nthreads", 1) for w in
-                                    self._client.scheduler_info().get("workers", {}).values()))
-
-    def map(self, fn, jobs):
-        from distributed import as_completed as dask_completed
-        futs = [self._client.submit(fn, *job, pure=False) for job in jobs]
-        index = {f.key: k for k, f in enumerate(futs)}
-        for f in dask_completed(futs):
-            yield index[f.key], f.result()
-
-    def close(self):
-        self._client.close()
+def check_dask_timeout(value):
+    """The Dask handshake timeout in seconds (a positive number)."""
+    return check_number(value, "--dask-timeout", 0.001, 86400.0)
 
 
-def make_evaluator(workers=1, dask=None):
+def make_evaluator(workers=1, dask=None, dask_timeout=DEFAULT_TIMEOUT):
     if dask:
-        return DaskEvaluator(dask)
+        return DaskEvaluator(dask, check_dask_timeout(dask_timeout))
     workers = check_int(workers, "workers", lo=1)
     return SerialEvaluator() if workers == 1 else PoolEvaluator(workers)
 
@@ -172,23 +222,34 @@ def evaluate_population(config: EvolutionConfig, population, generation, evaluat
 
 
 def _stats_row(generation, res):
+    """One generation's statistics: fitness (the mean over each individual's trials), laps
+    (individuals that lapped every trial), the best's lap and crash rates over its trials."""
     f, neurons = res["fitness"], res["neurons"]
     b = int(np.argmax(f))                    # first best individual
     return {"generation": generation, "best": float(f[b]), "mean": float(f.mean()),
             "worst": float(f.min()), "median": float(np.median(f)), "best_index": b,
-            "laps": int(res["lap"].sum()), "crashes": int(res["crashed"].sum()),
+            "laps": int(res["lap"].sum()), "best_lap_rate": float(res["lap_rate"][b]),
+            "best_crash_rate": float(res["crash_rate"][b]),
             "neurons_best": int(neurons[b]), "neurons_mean": float(neurons.mean()),
             "samples_mean": float(res["samples"].mean())}
 
 
 def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=1, dask=None,
-                  device="engine", progress=True, stop_after=None, lanes=None):
+                  device="engine", progress=True, stop_after=None, lanes=None,
+                  dask_timeout=DEFAULT_TIMEOUT, written=None):
     """Run (or resume) an experiment in ``folder``; returns the list of stats rows.
 
-    ``stop_after`` ends the call after that many generations have been evaluated (for
-    tests of interruption; the run folder is left exactly as a kill would leave it).
+    Everything is checked before anything is written: the configuration, the device and
+    lanes, the folder, on resume every file of the run (configuration, checkpoint and its
+    segments, statistics), and the evaluator (a Dask scheduler must answer) is connected
+    before the folder is created.  ``written``, a list, receives the paths (relative to
+    the folder) this call wrote.  ``stop_after`` ends the call after that many generations
+    have been evaluated (for tests of interruption; the run folder is left exactly as a
+    kill would leave it).
     """
     rf = RunFolder(folder)
+    if written is not None:
+        rf.written = written
     if resume:
         doc = rf.read_config()
         config = EvolutionConfig.from_dict(doc, rf.file("config.json"))
@@ -202,19 +263,45 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     if lanes is not None:
         Design(cfg, lanes)
     if resume:
-        generation, population = rf.load_checkpoint(digest, shape)
-        rf.truncate_stats(generation)
+        if rf.has_checkpoint():
+            generation, population = rf.load_checkpoint(digest, shape)
+            try:
+                population = validate_segments(population, cfg, batched=True)
+            except ChromosomeError as e:
+                raise ChromosomeError(f"{rf.file('checkpoint.npz')}: {e}") from None
+        else:                                # killed before its first checkpoint
+            generation, population = 0, initial_population(cfg, config.ga, config.seed)
+        if generation > config.generations:
+            raise RunFolderError(f"{rf.file('checkpoint.npz')} is at generation {generation}, "
+                                 f"after the run's last ({config.generations})")
+        rf.check_stats(generation)
+        for g in range(generation):          # every generation's best, as finish() reads them
+            chrom = Chromosome.load(rf.best_path(g))
+            try:
+                chrom.check_config(cfg)
+            except ChromosomeError as e:
+                raise ChromosomeError(f"{rf.best_path(g)}: {e}") from None
     else:
-        rf.create(doc)
-        generation, population = 0, initial_population(cfg, config.ga, config.seed)
-        rf.save_checkpoint(0, population, digest)
+        rf.check_new()
+        population = initial_population(cfg, config.ga, config.seed)
 
     G, P = config.generations, config.ga.population
-    bar = Progress(G * P, "evolve", enabled=progress)
-    bar.done = generation * P
-    evaluator = make_evaluator(workers, dask)
-    evaluated = 0
+    evaluator = make_evaluator(workers, dask, dask_timeout)     # a Dask scheduler must answer first
+    bar = None
     try:
+        if resume:
+            os.makedirs(rf.file("best"), exist_ok=True)
+            rf.remove_temporaries()
+            rf.truncate_stats(generation)
+            if not rf.has_checkpoint():
+                rf.save_checkpoint(0, population, digest)
+        else:
+            rf.create(doc)
+            generation = 0
+            rf.save_checkpoint(0, population, digest)
+        bar = Progress(G * P, "evolve", enabled=progress)
+        bar.done = generation * P
+        evaluated = 0
         while generation < G:
             if stop_after is not None and evaluated >= stop_after:
                 return rf.read_stats()
@@ -225,9 +312,14 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
                                       lanes=lanes)
             row = _stats_row(generation, res)
             b = row["best_index"]
+            if generation % SENSING_EVERY == 0 or generation == G - 1:
+                bar.update(base + P, f"gen {generation}: sensing check")
+                row["best_laps_sighted"], row["best_laps_blind"] = sensing_check(
+                    config, population[b], generation, b, device, lanes)
             Chromosome(population[b], cfg.size, cfg.preset.name).save(
                 rf.best_path(generation), info={"generation": generation, "index": b,
                                                 "fitness": row["best"], "lap": bool(res["lap"][b])})
+            rf.note_written(rf.best_rel(generation))
             secs = time.monotonic() - t0
             rf.append_stats(row, {"generation": generation, "seconds": round(secs, 3),
                                   "robot_samples": int(res["samples"].sum())})
@@ -235,12 +327,15 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
             generation += 1
             rf.save_checkpoint(generation, population, digest)
             evaluated += 1
+            sensing = (f" | best laps fresh trials {row['best_laps_sighted']:.0%} sighted, "
+                       f"{row['best_laps_blind']:.0%} blind" if "best_laps_sighted" in row else "")
             bar.line(f"gen {row['generation']:3d}: best {row['best']:.3f} mean {row['mean']:.3f} "
                      f"worst {row['worst']:.3f} laps {row['laps']:3d} neurons {row['neurons_mean']:.1f} "
-                     f"({secs:.1f}s)")
+                     f"({secs:.1f}s){sensing}")
     finally:
         evaluator.close()
-        bar.close()
+        if bar is not None:
+            bar.close()
     finish(rf, config, device, lanes)
     return rf.read_stats()
 
@@ -257,11 +352,14 @@ def best_overall(rf: RunFolder):
 def finish(rf: RunFolder, config: EvolutionConfig, device="engine", lanes=None):
     """The end-of-run files: fitness.png, best.json and the best individual's replay."""
     from host.plots.figures import plot_fitness
-    from host.robot.record import replay
+    from host.robot.record import FILES, replay
     rows = rf.read_stats()
-    plot_fitness(rows, rf.file("fitness.png"), title=f"seed {config.seed}, population {config.ga.population}")
     row, chrom = best_overall(rf)
+    plot_fitness(rows, rf.file("fitness.png"), title=f"seed {config.seed}, population {config.ga.population}")
+    rf.note_written("fitness.png")
     g, k = row["generation"], row["best_index"]
     chrom.save(rf.file("best.json"), info={"generation": g, "index": k, "fitness": row["best"]})
-    replay(chrom.segments, config.world, robot_seed(config.seed, g, k), config.episode, rf.path,
-           backend=get_backend(device, lanes), extra={"generation": g, "index": k})
+    rf.note_written("best.json")
+    replay(chrom.segments, config.world, config.seed, config.episode, rf.path,
+           backend=get_backend(device, lanes), generation=g, index=k)
+    rf.note_written(*FILES)

@@ -42,13 +42,14 @@ class GAParams:
         def bad(name, what):
             raise ConfigError(f"{name} must be {what}, not {getattr(self, name)!r}")
         check_int(self.population, "population", lo=2)
-        if not isinstance(self.parent_fraction, (int, float)) or not 0 < self.parent_fraction <= 1:
+        if isinstance(self.parent_fraction, bool) or not isinstance(self.parent_fraction, (int, float)) \
+                or not 0 < self.parent_fraction <= 1:
             bad("parent_fraction", "a fraction in (0, 1]")
         if max(1, round(self.population * self.parent_fraction)) < 1:
             bad("parent_fraction", "large enough to give one parent")
         for name in ("crossover_rate", "mutation_rate"):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not 0 <= v <= 1:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
                 bad(name, "a probability in [0, 1]")
         check_int(self.elites, "elites", 0, self.population - 1)
 

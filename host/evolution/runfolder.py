@@ -1,14 +1,20 @@
 """An evolution run folder: configuration, statistics, best chromosomes, checkpoints.
 
-Layout (all written atomically: a temporary file, then a rename, so a kill -9 at any
-moment leaves every file either old or new, never torn):
+Layout (every file written atomically by ``machine.files.write_atomic``: a temporary file,
+synced, then renamed, so a kill -9 or a power loss at any moment leaves every file either
+old or new, never torn):
 
     config.json         the full run configuration (machine, interface, world, GA, seed)
+    checkpoint.npz      the population about to be evaluated and its generation number
     stats.jsonl         one JSON object per generation (fitness, neurons, laps); results only
     timing.jsonl        wall-clock figures per generation (kept apart: they differ run to run)
     best/gen_NNNN.json  the best chromosome of every generation
-    checkpoint.npz      the population about to be evaluated and its generation number
-    best.json, fitness.png, trajectory.png, activations.png, trace.json   at the end
+    best.json, fitness.png, trajectory.png, activations.png, module.png, trace.json   at the end
+
+The folder is a valid run at every instant: once ``config.json`` exists the run can be
+resumed (a run killed before its first checkpoint starts again from generation 0, which
+its configuration determines), and before that a fresh start into the same ``--out`` works.
+Temporaries a killed run left behind are removed when the run starts or resumes.
 """
 
 import hashlib
@@ -18,7 +24,8 @@ import os
 import numpy as np
 
 from machine.errors import CbmError, FileFormatError
-from machine.files import read_json, read_npz, write_atomic, write_npz
+from machine.files import (check_output_folder, read_json, read_jsonl, read_npz,
+                           remove_stale_temporaries, write_atomic, write_npz)
 
 __all__ = ["RunFolder", "RunFolderError", "config_digest"]
 
@@ -34,31 +41,46 @@ def config_digest(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
 
 
+def _jsonl(rows):
+    return "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows).encode()
+
+
 class RunFolder:
     def __init__(self, path):
         self.path = os.fspath(path)
+        #: the files this object wrote, relative to the folder, in the order first written
+        self.written = []
 
     def file(self, *parts):
         return os.path.join(self.path, *parts)
 
+    def _write(self, rel, data):
+        write_atomic(self.file(rel), data)
+        self.note_written(rel)
+
+    def note_written(self, *rels):
+        for rel in rels:
+            if rel not in self.written:
+                self.written.append(rel)
+
     # --- creation and configuration -------------------------------------------------------
-    def create(self, config: dict):
-        """Start a new run; refuses a folder that already holds one (nothing is overwritten)."""
-        if os.path.exists(self.path) and not os.path.isdir(self.path):
-            raise RunFolderError(f"--out {self.path} exists and is not a folder")
+    def check_new(self):
+        """Refuse a folder that cannot hold a new run, creating nothing."""
+        check_output_folder(self.path, "--out", RunFolderError)
         if os.path.exists(self.file("config.json")):
             raise RunFolderError(
                 f"{self.path} already holds a run; continue it with --resume {self.path} "
                 f"or choose another --out")
+
+    def create(self, config: dict):
+        """Start a new run; refuses a folder that already holds one (nothing is overwritten)."""
+        self.check_new()
         try:
             os.makedirs(self.file("best"), exist_ok=True)
-            probe = self.file(".write-test")
-            with open(probe, "w") as f:
-                f.write("ok")
-            os.remove(probe)
         except OSError as e:
             raise RunFolderError(f"cannot write to output folder {self.path}: {e.strerror}") from None
-        write_atomic(self.file("config.json"), (json.dumps(config, indent=1, sort_keys=True) + "\n").encode())
+        self.remove_temporaries()
+        self._write("config.json", (json.dumps(config, indent=1, sort_keys=True) + "\n").encode())
 
     def read_config(self) -> dict:
         path = self.file("config.json")
@@ -68,47 +90,79 @@ class RunFolder:
             raise RunFolderError(f"{self.path} is not a run folder (no config.json)")
         return read_json(path, "configuration")
 
+    def remove_temporaries(self):
+        """Delete the temporary files a killed run left behind."""
+        for sub in (self.path, self.file("best")):
+            remove_stale_temporaries(sub)
+
     # --- per generation ---------------------------------------------------------------
     def append_stats(self, row: dict, timing: dict = None):
+        """Add a generation's rows (each file rewritten atomically: never a torn line)."""
         for name, obj in (("stats.jsonl", row), ("timing.jsonl", timing)):
             if obj is None:
                 continue
-            with open(self.file(name), "a") as f:
-                f.write(json.dumps(obj, sort_keys=True) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
+            path = self.file(name)
+            old = b""
+            if os.path.exists(path):
+                with open(path, "rb") as f:
+                    old = f.read()
+                if old and not old.endswith(b"\n"):
+                    old = old[:old.rfind(b"\n") + 1]          # a torn last line (older runs)
+            self._write(name, old + (json.dumps(obj, sort_keys=True) + "\n").encode())
 
     def read_stats(self, name="stats.jsonl"):
-        """Complete rows of a JSON-lines file (a torn last line is ignored)."""
-        rows = []
-        path = self.file(name)
-        if not os.path.exists(path):
-            return rows
-        with open(path) as f:
-            for line in f:
-                try:
-                    obj = json.loads(line)
-                except json.JSONDecodeError:
-                    break
-                if not line.endswith("\n") or not isinstance(obj, dict):
-                    break
-                rows.append(obj)
+        """The rows of a JSON-lines file (a torn last line is left out); a line that is not
+        UTF-8 JSON is a ``FileFormatError`` naming the file and line."""
+        rows = read_jsonl(self.file(name), "statistics")
+        for n, r in enumerate(rows, 1):
+            g = r.get("generation")
+            if not isinstance(g, int) or isinstance(g, bool) or g < 0:
+                raise FileFormatError(f"{self.file(name)} line {n} has no generation number")
         return rows
+
+    def check_stats(self, generation):
+        """Refuse statistics that cannot precede a resume at ``generation``; returns the
+        rows of ``stats.jsonl`` and ``timing.jsonl`` that are kept."""
+        kept = {}
+        for name in ("stats.jsonl", "timing.jsonl"):
+            rows = self.read_stats(name)
+            gens = [r["generation"] for r in rows]
+            if name == "stats.jsonl" and (gens != list(range(len(gens))) or len(gens) < generation):
+                have = f"{len(gens)} rows, generations {gens[0]}..{gens[-1]}" if gens else "no rows"
+                raise RunFolderError(
+                    f"{self.file(name)} holds {have} but checkpoint.npz continues at generation "
+                    f"{generation}; the run folder is damaged")
+            kept[name] = [r for r in rows if r["generation"] < generation]
+        return kept
 
     def truncate_stats(self, generation):
         """Keep only rows of generations before ``generation`` (before resuming there)."""
-        for name in ("stats.jsonl", "timing.jsonl"):
-            rows = [r for r in self.read_stats(name) if r.get("generation", -1) < generation]
-            write_atomic(self.file(name), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows).encode())
+        for name, rows in self.check_stats(generation).items():
+            data = _jsonl(rows)
+            path = self.file(name)
+            if os.path.exists(path):
+                with open(path, "rb") as f:
+                    if f.read() == data:
+                        continue
+            elif not rows:
+                continue
+            self._write(name, data)
 
     def best_path(self, generation):
         return self.file("best", f"gen_{generation:04d}.json")
+
+    def best_rel(self, generation):
+        return os.path.join("best", f"gen_{generation:04d}.json")
 
     # --- checkpoints ----------------------------------------------------------------------
     def save_checkpoint(self, generation, population, digest):
         meta = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
                 "generation": int(generation), "config_sha256": digest}
         write_npz(self.file("checkpoint.npz"), meta, population=np.asarray(population, np.uint16))
+        self.note_written("checkpoint.npz")
+
+    def has_checkpoint(self):
+        return os.path.exists(self.file("checkpoint.npz"))
 
     def load_checkpoint(self, digest, population_shape):
         path = self.file("checkpoint.npz")
@@ -118,13 +172,15 @@ class RunFolder:
         pop = arrays["population"]
         if meta.get("format") != CHECKPOINT_FORMAT:
             raise FileFormatError(f"{path} is not an evolution checkpoint")
-        if meta.get("version") != CHECKPOINT_VERSION:
-            raise FileFormatError(f"{path}: unsupported checkpoint version {meta.get('version')!r}")
+        v = meta.get("version")
+        if not isinstance(v, int) or isinstance(v, bool) or v != CHECKPOINT_VERSION:
+            raise FileFormatError(f"{path}: unsupported checkpoint version {v!r}")
         if meta.get("config_sha256") != digest:
             raise RunFolderError(f"{path} belongs to another configuration than {self.file('config.json')}")
         if pop.shape != tuple(population_shape) or pop.dtype != np.uint16:
-            raise FileFormatError(f"{path}: population has shape {pop.shape}, expected {tuple(population_shape)}")
+            raise FileFormatError(f"{path}: population has shape {pop.shape} and type {pop.dtype}, "
+                                  f"expected {tuple(population_shape)} uint16")
         g = meta.get("generation")
-        if not isinstance(g, int) or g < 0:
+        if not isinstance(g, int) or isinstance(g, bool) or g < 0:
             raise FileFormatError(f"{path}: bad generation number {g!r}")
         return g, pop

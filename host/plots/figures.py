@@ -1,8 +1,14 @@
 """Replay figures: the trajectory in its world (like the paper's Fig. 14) and the input
 activations with the wheel speeds over time (like Figs. 11 and 13).  Matplotlib, Agg backend.
+
+Every figure is drawn into memory and written with ``machine.files.write_atomic`` (a crash
+never leaves a torn image); the file name's extension picks the format (``.png``, ``.svg``,
+``.pdf``, ...), which ``check_figure_path`` checks before any work is done.
 """
 
+import io
 import math
+import os
 
 import matplotlib
 
@@ -11,8 +17,39 @@ import matplotlib.pyplot as plt                     # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from host.robot.world import ROBOT_RADIUS_MM  # noqa: E402
+from machine.errors import ConfigError  # noqa: E402
+from machine.files import check_output_file, write_atomic  # noqa: E402
 
-__all__ = ["plot_trajectory", "plot_activations", "plot_fitness", "plot_module"]
+__all__ = ["plot_trajectory", "plot_activations", "plot_fitness", "plot_module", "check_figure_path",
+           "FIGURE_FORMATS"]
+
+#: the image formats a figure can be written in (by file name extension)
+FIGURE_FORMATS = ("png", "svg", "pdf", "jpg", "jpeg", "tif", "tiff", "webp", "eps", "ps")
+
+
+def _format(path):
+    ext = os.path.splitext(os.fspath(path))[1][1:].lower()
+    return ext if ext in FIGURE_FORMATS else None
+
+
+def check_figure_path(path, what="figure"):
+    """Refuse a figure file name with no image extension or in a folder that cannot be
+    written, before any work is done."""
+    if _format(path) is None:
+        raise ConfigError(f"{what} {path} is not an image file name: end it in "
+                          f"{', '.join('.' + f for f in FIGURE_FORMATS[:3])} or another of "
+                          f"{', '.join('.' + f for f in FIGURE_FORMATS[3:])}")
+    return check_output_file(path, what, error=ConfigError)
+
+
+def _save(fig, path, dpi):
+    """Draw ``fig`` into memory and write it to ``path`` atomically; closes the figure."""
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format=_format(path) or "png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    write_atomic(path, buf.getvalue())
 
 
 def _draw_world(ax, world):
@@ -62,8 +99,7 @@ def plot_trajectory(world, trace, path, lap=False, crashed=False, fitness=None):
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, dpi=110)
 
 
 def plot_activations(trace, path):
@@ -85,26 +121,41 @@ def plot_activations(trace, path):
     axes[-1].set_xlabel("sensor sample")
     axes[0].set_title("input activations (scaled sensor values, 32 = far) and wheel speeds")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, dpi=110)
 
 
 def plot_fitness(rows, path, title=None):
-    """Best and mean fitness per generation (like the paper's Fig. 9)."""
+    """Best and mean fitness per generation (like the paper's Fig. 9), and below it, where
+    the rows have them, the sensing metric: the best's lap rate over fresh trials with its
+    sensors and blinded."""
     gens = [r["generation"] for r in rows]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    checked = [r for r in rows if "best_laps_sighted" in r]
+    if checked:
+        fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 2]})
+        cg = [r["generation"] for r in checked]
+        ax2.plot(cg, [r["best_laps_sighted"] for r in checked], marker="o", color="tab:green",
+                 label="sighted")
+        ax2.plot(cg, [r["best_laps_blind"] for r in checked], marker="x", color="black", ls="--",
+                 label="blind (every sensor far)")
+        ax2.set_ylim(-0.05, 1.05)
+        ax2.set_ylabel("best's laps,\nfresh trials")
+        ax2.set_xlabel("generation")
+        ax2.legend(loc="upper left", fontsize=8)
+    else:
+        fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(gens, [r["best"] for r in rows], marker="o", ms=3, color="tab:red", label="best")
     ax.plot(gens, [r["mean"] for r in rows], marker="s", ms=3, color="tab:blue", label="mean")
     ax.axhline(1.0, color="0.7", lw=0.8, ls="--")
-    ax.set_xlabel("generation")
+    if not checked:
+        ax.set_xlabel("generation")
     ax.set_ylabel("fitness (clockwise laps)")
     ax.set_ylim(0, 1.05)
     if title:
         ax.set_title(title)
     ax.legend(loc="upper left")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(fig, path, dpi=100)
 
 
 _TYPE_COLOURS = ("white", "tab:red", "tab:blue", "tab:green")     # blank, neuron, axon, dendrite
@@ -149,5 +200,4 @@ def plot_module(phenotype, size, path, title=None, b=0):
                loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(title or f"{X}x{Y}x{Z} module (x right, y up; gate lines show axon direction)", fontsize=9)
     fig.tight_layout(rect=(0, 0.06, 1, 0.95))
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(fig, path, dpi=100)

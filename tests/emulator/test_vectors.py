@@ -81,7 +81,7 @@ def test_truncated_data_file_is_named(tmp_path):
     d = _copy_case(tmp_path)
     lines = (d / "signal.hex").read_text().splitlines()
     (d / "signal.hex").write_text("\n".join(lines[:-3]) + "\n")
-    with pytest.raises(FileFormatError, match=r"signal.hex: signal file has \d+ values, expected \d+"):
+    with pytest.raises(FileFormatError, match=r"signal.hex: signal file has \d+ values, case.json expects \d+"):
         load_case(d)
 
 

@@ -10,6 +10,7 @@ from hypothesis import given, settings, strategies as st
 
 import machine
 from machine import MachineConfig, Chromosome, ChromosomeError, FileFormatError, CbmError, PRESETS
+from machine.errors import ConfigError
 from emulator import grow
 from machine.chromosome import (pack_segments, unpack_segments, random_chromosomes, validate_segments, seed_lattice_mask)
 
@@ -326,3 +327,36 @@ def test_roundtrip_any_chromosome(tmp_path_factory, preset, seed, size):
         c.save(d / f"c.{ext}")
         back = Chromosome.load(d / f"c.{ext}")
         assert np.array_equal(back.check_config(cfg), segs)
+
+
+@pytest.mark.parametrize("size, shown", [([8.5, 8, 8], "[8.5, 8, 8]"), ([True, 8, 8], "[true, 8, 8]"),
+                                         ("8x8x8", '"8x8x8"'), ([8, 8], "[8, 8]"), (512, "512")])
+def test_load_refuses_a_size_that_is_not_three_integers(tmp_path, chrom, size, shown):
+    # [8.5, 8, 8] used to run as 8x8x8, [true, 8, 8] as 1x8x8, "8x8x8" gave int()'s message
+    p = tmp_path / "c.json"
+    chrom.save(p)
+    doc = json.loads(p.read_text())
+    doc["size"] = size
+    p.write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError) as e:
+        Chromosome.load(p)
+    msg = str(e.value)
+    assert msg.startswith(f"{p}: 'size' must be a list of three positive integers like [8, 8, 8], not {shown}")
+    assert "int()" not in msg and "\n" not in msg
+
+
+def test_load_refuses_a_segment_beyond_any_width(tmp_path, chrom):
+    p = tmp_path / "c.json"
+    chrom.save(p)
+    doc = json.loads(p.read_text())
+    doc["segments"][3] = 2 ** 70                     # numpy's int64 used to overflow
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ChromosomeError, match=r"segment 3 has value 1180591620717411303424"):
+        Chromosome.load(p)
+
+
+def test_constructor_refuses_fractional_and_boolean_sizes():
+    with pytest.raises(ConfigError, match="chromosome size must be three positive integers"):
+        Chromosome(np.zeros(512, np.uint16), (8.5, 8, 8))
+    with pytest.raises(ConfigError, match="chromosome size must be three positive integers"):
+        Chromosome(np.zeros(64, np.uint16), (True, 8, 8))

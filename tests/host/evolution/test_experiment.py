@@ -17,7 +17,8 @@ from host.robot.episode import EpisodeParams
 from host.evolution.experiment import (EvolutionConfig, run_evolution, evaluate_population, SerialEvaluator)
 from host.evolution.ga import GAParams
 
-SMALL = ["--generations", "3", "--population", "6", "--max-samples", "120", "--seed", "5"]
+SMALL = ["--generations", "3", "--population", "6", "--max-samples", "120", "--seed", "5",
+         "--world", "square"]
 
 
 def small_config(generations=3, seed=5):
@@ -190,3 +191,39 @@ def test_evolution_on_the_verilated_machine_equals_the_emulator_run(tmp_path, re
     assert cbm(["evolve", *SMALL, "--out", str(out), "--device", "verilator", "--workers", "1",
                 "--no-progress"]) == 0
     assert_same_run(reference_run, out)
+
+
+def test_non_utf8_statistics_are_one_line_and_kept(tmp_path, capsys):
+    out = tmp_path / "run"
+    run_evolution(out, small_config(), workers=1, progress=False, stop_after=1)
+    stats = out / "stats.jsonl"
+    stats.write_bytes(b"\xff\xfe" + stats.read_bytes())
+    before = stats.read_bytes()
+    assert cbm(["evolve", "--resume", str(out), "--no-progress"]) == 2
+    assert "stats.jsonl is corrupt: line 1 is not UTF-8 text" in _err(capsys)
+    assert stats.read_bytes() == before
+
+
+def test_overwide_checkpoint_is_refused_before_the_statistics_are_cut(tmp_path, capsys):
+    from machine.files import read_npz, write_npz
+    out = tmp_path / "run"
+    run_evolution(out, small_config(), workers=1, progress=False)          # 3 generations
+    meta, arrays = read_npz(out / "checkpoint.npz", "checkpoint", ["population"])
+    pop = arrays["population"].copy()
+    pop[2, 17] = 0x1FF                                     # wider than cho-song's 7 bits
+    write_npz(out / "checkpoint.npz", dict(meta, generation=1), population=pop)
+    before = {f: (out / f).read_bytes() for f in ("stats.jsonl", "timing.jsonl", "checkpoint.npz")}
+    assert cbm(["evolve", "--resume", str(out), "--no-progress"]) == 2
+    err = _err(capsys)
+    assert "checkpoint.npz: segment 17 has value 511, wider than the segment width of 7 bits" in err
+    assert before == {f: (out / f).read_bytes() for f in before}
+
+
+def test_resume_refuses_statistics_that_miss_generations(tmp_path, capsys):
+    out = tmp_path / "run"
+    run_evolution(out, small_config(), workers=1, progress=False, stop_after=2)
+    (out / "stats.jsonl").write_text((out / "stats.jsonl").read_text().splitlines()[1] + "\n")
+    before = (out / "stats.jsonl").read_bytes()
+    assert cbm(["evolve", "--resume", str(out), "--no-progress"]) == 2
+    assert "checkpoint.npz continues at generation 2" in _err(capsys)
+    assert (out / "stats.jsonl").read_bytes() == before

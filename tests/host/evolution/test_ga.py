@@ -88,3 +88,10 @@ def test_same_seed_same_generation_same_result_and_seeds_differ():
 def test_bad_parameters_are_named(kw, msg):
     with pytest.raises(ConfigError, match=msg):
         GAParams(**kw)
+
+
+@pytest.mark.parametrize("field", ["mutation_rate", "crossover_rate", "parent_fraction"])
+def test_a_boolean_is_not_a_probability(field):
+    # false and true in a config.json used to run as 0 and 1
+    with pytest.raises(ConfigError, match=field):
+        GAParams(**{field: True})

@@ -35,24 +35,34 @@ def test_replay_writes_the_figures_and_the_trace(chromosome, tmp_path, capsys):
     for name in ("trajectory.png", "activations.png"):
         data = (out_dir / name).read_bytes()
         assert data.startswith(PNG) and len(data) > 5000
+    assert (out_dir / "replay.gif").read_bytes().startswith(b"GIF8")
     doc = json.loads((out_dir / "trace.json").read_text())
     assert doc["format"] == "cbm-replay-trace" and doc["seed"] == 3
-    res, tr = doc["result"], doc["trace"]
-    assert len(tr["samples"]) == res["samples"] <= 400
+    res, tr, trials = doc["result"], doc["trace"], doc["trials"]
+    assert len(trials) == doc["params"]["trials"]["trials"] == 3
+    # the trace is trial 0's; the result sums and averages the trials
+    assert len(tr["samples"]) == trials[0]["samples"] <= 400
+    assert res["samples"] == sum(t["samples"] for t in trials)
+    assert res["fitness"] == np.mean([t["fitness"] for t in trials])
+    assert len({(t["start"]["x"], t["start"]["y"]) for t in trials}) == 3     # jittered starts
     s0 = tr["samples"][0]
     assert set(s0) >= {"x", "y", "heading_deg", "sensors", "inputs", "channel_sums", "motors", "fitness"}
     assert len(s0["sensors"]) == 8 and len(s0["inputs"]) == 4 and len(s0["motors"]) == 2
-    assert tr["samples"][-1]["fitness"] == res["fitness"]
+    assert tr["samples"][-1]["fitness"] == trials[0]["fitness"]
     assert doc["params"]["max_samples"] == 400
-    assert f"fitness {res['fitness']:.4f}" in out
+    assert f"mean fitness {res['fitness']:.4f}" in out
 
 
 def test_replay_without_noise_repeats_exactly(chromosome, tmp_path, capsys):
+    # without jitter the seed only draws noise: with the noise off, another seed is the same run
+    params = tmp_path / "p.json"
+    params.write_text(json.dumps({"trials": {"trials": 1, "jitter_x": 0, "jitter_y": 0,
+                                             "jitter_heading_deg": 0}}))
     docs = []
     for k, seed in enumerate(("1", "2")):
         d = tmp_path / f"o{k}"
-        assert run([chromosome, "--out", str(d), "--samples", "150", "--no-noise", "--seed", seed],
-                   capsys)[0] == 0
+        assert run([chromosome, "--out", str(d), "--samples", "150", "--no-noise", "--seed", seed,
+                    "--params", str(params)], capsys)[0] == 0
         docs.append(json.loads((d / "trace.json").read_text()))
     assert docs[0]["trace"] == docs[1]["trace"]
     assert docs[0]["params"]["robot"]["sensor_noise"] is False
@@ -66,7 +76,7 @@ def test_replay_takes_parameters_and_another_world(chromosome, tmp_path, capsys)
     assert rc == 0, err
     doc = json.loads((tmp_path / "o" / "trace.json").read_text())
     assert doc["params"]["interface"]["burst_steps"] == 8 and doc["world"]["name"] == "octagon"
-    assert doc["result"]["samples"] <= 20
+    assert all(t["samples"] <= 20 for t in doc["trials"])
 
 
 def _one_line_error(rc, out, err, *words):
@@ -98,7 +108,7 @@ def test_bad_world_file_names_the_field(chromosome, tmp_path, capsys):
 
 
 def test_bad_sample_count_and_params_file(chromosome, tmp_path, capsys):
-    _one_line_error(*run([chromosome, "--samples", "0", "--out", str(tmp_path)], capsys), "max_samples")
+    _one_line_error(*run([chromosome, "--samples", "0", "--out", str(tmp_path)], capsys), "--samples")
     p = tmp_path / "p.json"
     p.write_text(json.dumps({"interface": {"region_sizes": [2, 4, 12]}}))
     _one_line_error(*run([chromosome, "--params", str(p), "--out", str(tmp_path)], capsys),
@@ -131,7 +141,8 @@ def test_replay_refuses_an_unknown_device(tmp_path, capsys):
     Chromosome(random_chromosomes(cfg, 1, 0)[0], cfg.size, cfg.preset.name).save(path)
     assert main(["replay", str(path), "--device", "fpga", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["cbm replay: error: unknown device 'fpga'; devices: engine, emulator, sim, verilator"]
+    assert len(err) == 1 and err[0].startswith(
+        "cbm replay: error: unknown device 'fpga'; devices: engine, emulator, sim, verilator")
 
 
 def test_replay_takes_an_evolution_run_configuration(tmp_path):
@@ -147,4 +158,5 @@ def test_replay_takes_an_evolution_run_configuration(tmp_path):
     assert main(["replay", str(path), "--params", str(tmp_path / "config.json"), "--out", str(out)]) == 0
     doc = json.loads((out / "trace.json").read_text())
     assert doc["world"]["name"] == "octagon"
-    assert doc["params"]["interface"]["burst_steps"] == 5 and doc["result"]["samples"] <= 30
+    assert doc["params"]["interface"]["burst_steps"] == 5
+    assert all(t["samples"] <= 30 for t in doc["trials"])
