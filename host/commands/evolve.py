@@ -10,6 +10,8 @@ import os
 from machine.errors import ConfigError
 from machine.presets import preset_names
 from host.robot.interface import InterfaceParams
+from host.robot.trials import TrialParams
+from machine.config import NEURON_ACTIVITIES
 from host.device import DEVICES
 from host.robot.episode import EpisodeParams
 from host.evolution.experiment import EvolutionConfig, run_evolution
@@ -33,6 +35,8 @@ RESULT_OPTIONS = {
     "size": (("episode", "interface", "size"), "8x8x8"),
     "preset": (("episode", "interface", "preset"), InterfaceParams.preset),
     "world": (("world", "name"), DEFAULT_WORLD),
+    "neuron_activity": (("episode", "interface", "neuron_activity"), InterfaceParams.neuron_activity),
+    "trials": (("episode", "trials", "trials"), TrialParams.trials),
 }
 
 
@@ -54,6 +58,12 @@ def configure(p):
                    f"(default {InterfaceParams.burst_steps})")
     g.add_argument("--size", help="CoDi box XxYxZ (default 8x8x8)")
     g.add_argument("--preset", choices=preset_names(), help="CoDi preset (default cho-song)")
+    g.add_argument("--neuron-activity", choices=NEURON_ACTIVITIES,
+                   help=f"what an output neuron gives its wheel: input (its signed input: -5, 0 "
+                        f"or +5) or fired (+1 a firing: 0 or +5, the only one the gateware "
+                        f"devices count) (default {InterfaceParams.neuron_activity})")
+    g.add_argument("--trials", type=int, help=f"trials per individual, from jittered start poses "
+                   f"(default {TrialParams.trials})")
     r = p.add_argument_group("run")
     r.add_argument("--out", help="run folder to create (default runs/seed-S)")
     r.add_argument("--resume", metavar="DIR", help="continue the interrupted run in DIR")
@@ -84,8 +94,10 @@ def build_config(args):
     if args.size is not None:
         parse_size(args.size, "--size")
     v = {k: (_given(args).get(k, default)) for k, (_, default) in RESULT_OPTIONS.items()}
-    iface = InterfaceParams(size=v["size"], preset=v["preset"], burst_steps=v["burst_steps"])
-    episode = EpisodeParams(interface=iface, max_samples=v["max_samples"])
+    iface = InterfaceParams(size=v["size"], preset=v["preset"], burst_steps=v["burst_steps"],
+                            neuron_activity=v["neuron_activity"])
+    episode = EpisodeParams(interface=iface, max_samples=v["max_samples"],
+                            trials=TrialParams(trials=v["trials"]))
     ga = GAParams(population=v["population"], mutation_rate=v["mutation_rate"],
                   crossover_rate=v["crossover_rate"], elites=v["elites"])
     return EvolutionConfig(episode, ga, v["world"], v["generations"], v["seed"])

@@ -54,9 +54,10 @@ class InterfaceParams:
     motor_speed: int = 5                             # |motor command| in speed units
     burst_steps: int = 16                            # signaling steps per sensor sample
     max_growth_ticks: int = 256
-    #: what an output neuron contributes to its channel: "fired" (+1 a firing: 0 or +5 only)
-    #: or "input" (its signed input: forwards and backwards; machine.MachineConfig)
-    neuron_activity: str = "fired"
+    #: what an output neuron contributes to its channel: "input" (its signed input: it can
+    #: drive a wheel forwards and backwards, as the paper's robot does) or "fired" (+1 a
+    #: firing: 0 or +5 only; the gateware devices count only this; machine.MachineConfig)
+    neuron_activity: str = "input"
 
     def __post_init__(self):
         size = parse_size(self.size, "interface parameter size")

@@ -12,7 +12,7 @@ from machine import default_lanes
 from host.robot.episode import EpisodeParams, evaluate
 
 # a 5x5x5 box with the paper's layout scaled down (input squares 1, 2, 3 on each side face)
-IFACE = InterfaceParams(size=(5, 5, 5), region_sizes=(1, 2, 3), burst_steps=8)
+IFACE = InterfaceParams(size=(5, 5, 5), region_sizes=(1, 2, 3), burst_steps=8, neuron_activity="fired")
 PARAMS = EpisodeParams(interface=IFACE, max_samples=300)
 
 

@@ -17,13 +17,14 @@ from host.robot.episode import EpisodeParams
 from host.evolution.experiment import (EvolutionConfig, run_evolution, evaluate_population, SerialEvaluator)
 from host.evolution.ga import GAParams
 
+# neuron activity "fired": the configuration every device, the gateware ones included, runs
 SMALL = ["--generations", "3", "--population", "6", "--max-samples", "120", "--seed", "5",
-         "--world", "square"]
+         "--world", "square", "--neuron-activity", "fired"]
 
 
 def small_config(generations=3, seed=5):
-    return EvolutionConfig(EpisodeParams(InterfaceParams(), max_samples=120), GAParams(population=6),
-                           "square", generations, seed)
+    return EvolutionConfig(EpisodeParams(InterfaceParams(neuron_activity="fired"), max_samples=120),
+                           GAParams(population=6), "square", generations, seed)
 
 
 RESULT_FILES = ["config.json", "stats.jsonl", "checkpoint.npz", "best.json", "trace.json",
