@@ -1,6 +1,6 @@
-"""The CoDi cell rule as one combinational Amaranth component.
+"""The CoDi cell rule as one pipelined Amaranth component.
 
-``Cell(preset, drive_bits)`` computes, for one cell, both phases of the rule of
+``Cell(preset, drive_bits, stages)`` computes, for one cell, both phases of the rule of
 ``shared/spec/codi-model.md`` from the cell's own state, its chromosome sign mask and the
 previous-step state of its six neighbours (a neighbour outside a closed boundary is
 presented as a blank cell, all zero):
@@ -13,7 +13,15 @@ presented as a blank cell, all zero):
 - ``next``: one of the two, selected by ``signal``.
 
 The preset's numbers (dual axon, sign masks, threshold, reset, accumulator width) are
-elaboration parameters of this one implementation, not separate code paths.  The
+elaboration parameters of this one implementation, not separate code paths.
+
+``stages`` is the number of pipeline register ranks inside the rule (``latency = stages``
+cycles from the inputs to the outputs; 0 is combinational).  The ranks sit at fixed cut
+points (``CUTS``): after what the neighbours send and the neuron's weighted terms (1
+stage; the inputs then need no registers of their own, so a lane registers 42 bits of
+what its neighbours send rather than their 78 bits of state), also after the sums, the
+growth update and ``acc + drive`` (2), also after the accumulator's raw sum (3).  A
+``valid`` bit travels through the same registers as the data and gates ``changed``.  The
 neighbours' emissions (what ``nbr(c, d)`` sends toward ``opp(d)``) are computed inside
 the cell from the neighbour's type, gate, sig and growth mask, so a sweep only has to
 carry raw neighbour state.
@@ -27,7 +35,16 @@ from machine.checks import check_int
 from machine.phenotype import BLANK, NEURON, AXON, DENDRITE
 from machine.presets import get_preset
 
-__all__ = ["state_layout", "NEIGHBOUR_LAYOUT", "Cell", "check_drive_bits"]
+__all__ = ["state_layout", "NEIGHBOUR_LAYOUT", "Cell", "check_drive_bits", "CUTS", "MAX_STAGES", "tree_sum"]
+
+#: where the pipeline registers of a ``stages``-stage rule sit
+CUTS = {
+    0: frozenset(),
+    1: frozenset({"rx"}),
+    2: frozenset({"rx", "sum"}),
+    3: frozenset({"rx", "sum", "acc"}),
+}
+MAX_STAGES = max(CUTS)
 
 
 def state_layout(acc_bits=5):
@@ -59,7 +76,18 @@ def check_drive_bits(drive_bits):
 
 def _onehot(v):
     """1 if exactly one bit of ``v`` is set."""
-    return (v != 0) & ((v & (v - 1))[:len(v)] == 0)
+    return Cat(*(v == (1 << i) for i in range(len(v)))).any()
+
+
+def tree_sum(values):
+    """Sum of ``values`` as a balanced adder tree (not a chain: fewer logic levels)."""
+    values = list(values)
+    if not values:
+        return Const(0, signed(2))
+    while len(values) > 1:
+        values = [values[i] + values[i + 1] if i + 1 < len(values) else values[i]
+                  for i in range(0, len(values), 2)]
+    return values[0]
 
 
 def _encode(v):
@@ -71,36 +99,42 @@ def _encode(v):
 
 
 class Cell(wiring.Component):
-    """One CoDi cell update, both phases (combinational).
+    """One CoDi cell update, both phases, over ``stages`` register ranks.
 
     Parameters
     ----------
     preset : ``machine.Preset`` or preset name
     drive_bits : width of the external drive input (``MachineConfig.drive_bits``)
+    stages : pipeline register ranks, 0 (combinational) .. ``MAX_STAGES``; ``latency = stages``
 
     Members
     -------
+    valid : In(1)                     the inputs hold a cell of the pass
     own : In(state_layout)            the cell's own previous state
     sign : In(6)                      the cell's chromosome sign mask (codi-1bit)
     nbr : In(ArrayLayout(NEIGHBOUR_LAYOUT, 6))   nbr(c, d) for d = 0..5, blank outside
     tick_a, tick_d : In(1)            growth signals of this tick (growth schedule)
     drive : In(drive_bits)            external input (only a neuron uses it)
     signal : In(1)                    0: ``next`` is the growth result, 1: the signaling result
+    out_valid : Out(1)                ``valid``, ``latency`` cycles later (with the outputs)
     grow_next, signal_next, next : Out(state_layout)
-    changed : Out(1)                  growth: the cell's type changed (blank grew)
+    changed : Out(1)                  growth: the cell's type changed (blank grew); only
+                                      while ``out_valid``
     """
 
-    def __new__(cls, preset="cho-song", drive_bits=4, *, src_loc_at=0):
+    def __new__(cls, preset="cho-song", drive_bits=4, stages=0, *, src_loc_at=0):
         # checked before the object exists, so that a refused Cell is no Elaboratable that
         # Amaranth would later report as never elaborated
         preset, drive_bits = get_preset(preset), check_drive_bits(drive_bits)
+        stages = check_int(stages, "stages", 0, MAX_STAGES)
         self = super().__new__(cls, src_loc_at=src_loc_at + 1)
-        self._preset, self._drive_bits = preset, drive_bits
+        self._preset, self._drive_bits, self._stages = preset, drive_bits, stages
         return self
 
-    def __init__(self, preset="cho-song", drive_bits=4, *, src_loc_at=0):
+    def __init__(self, preset="cho-song", drive_bits=4, stages=0, *, src_loc_at=0):
         layout = state_layout(self._preset.acc_bits)
         super().__init__({
+            "valid": In(1),
             "own": In(layout),
             "sign": In(6),
             "nbr": In(data.ArrayLayout(NEIGHBOUR_LAYOUT, 6)),
@@ -108,6 +142,7 @@ class Cell(wiring.Component):
             "tick_d": In(1),
             "drive": In(self._drive_bits),
             "signal": In(1),
+            "out_valid": Out(1),
             "grow_next": Out(layout),
             "signal_next": Out(layout),
             "next": Out(layout),
@@ -116,42 +151,160 @@ class Cell(wiring.Component):
 
     preset = property(lambda self: self._preset)
     drive_bits = property(lambda self: self._drive_bits)
+    stages = property(lambda self: self._stages)
+    latency = property(lambda self: self._stages)
 
     def elaborate(self, platform):
-        # The rule is split into three small combinational blocks (what the neighbours send,
-        # the growth update, the signaling update); each is written as expressions rather
-        # than chains of named signals, which keeps the Amaranth simulator fast.
+        # Four small blocks written as expressions (what the neighbours send, the weighted
+        # sums and the growth update, the accumulator, the output selection), which keeps
+        # Amaranth's simulator fast; between them the cut points of CUTS[stages].
         m = Module()
-        m.submodules.receive = rx = _Receive(self)
-        m.submodules.grow = _GrowthRule(self, rx)
-        m.submodules.accumulate = acc = _Accumulate(self, rx)
-        m.submodules.step = _SignalRule(self, rx, acc)
-        m.d.comb += self.next.eq(Mux(self.signal, self.signal_next, self.grow_next))
+        p = self._preset
+        cuts = CUTS[self._stages]
+        layout = state_layout(p.acc_bits)
+        counter = [0]
+
+        def cut(name, value, shape):
+            """``value`` itself, or registered when the cut ``name`` is a pipeline rank."""
+            if name not in cuts:
+                return value
+            counter[0] += 1
+            reg = Signal(shape, name=f"{name}_{counter[0]}", reset_less=True)
+            m.d.sync += reg.eq(value)
+            return reg
+
+        def cut_valid(name, value):
+            if name not in cuts:
+                return value
+            reg = Signal(name=f"{name}_valid")
+            m.d.sync += reg.eq(value)
+            return reg
+
+        own, sign, drive, signal, valid = self.own, self.sign, self.drive, self.signal, self.valid
+
+        # --- what the neighbours send; the neuron's weighted terms ----------------------
+        a_in, d_in, inp = self._receive(m)
+        g = own.gate
+        terms = Signal(data.ArrayLayout(signed(3), 6))
+        for d in range(6):
+            is_axon_dir = g == d
+            if p.dual_axon:
+                is_axon_dir = is_axon_dir | (g == (d ^ 1))
+            w = Mux(sign[d], inp[d], -inp[d]) if p.sign_mask else inp[d]
+            m.d.comb += terms[d].eq(Mux(is_axon_dir, 0, w))
+
+        valid = cut_valid("rx", valid)
+        own = cut("rx", own, layout)
+        drive = cut("rx", drive, self._drive_bits)
+        signal = cut("rx", signal, 1)
+        a_in = cut("rx", a_in, 6)
+        d_in = cut("rx", d_in, 6)
+        inp = cut("rx", inp, data.ArrayLayout(signed(2), 6))
+        terms = cut("rx", terms, data.ArrayLayout(signed(3), 6))
+
+        # --- the sums, the growth update, the axon's and dendrite's new sig -------------
+        g = own.gate
+        s_neuron = Signal(signed(5))
+        m.d.comb += s_neuron.eq(tree_sum(terms[d] for d in range(6)))
+        acc_bits = max(p.acc_bits, self._drive_bits + 1) + 1
+        acc_drive = Signal(signed(acc_bits))
+        m.d.comb += acc_drive.eq(own.acc + drive)
+        # dendrite: clamp(sum of the inputs from d != gate, -1, 1)
+        total = Signal(signed(5))
+        m.d.comb += total.eq(tree_sum(Mux(g == d, 0, inp[d]) for d in range(6)))
+        sig_dend = Signal(signed(2))
+        m.d.comb += sig_dend.eq(Mux(total > 0, 1, Mux(total < 0, -1, 0)))
+        # axon: copies its parent
+        sig_axon = Signal(signed(2))
+        with m.Switch(g):
+            for d in range(6):
+                with m.Case(d):
+                    m.d.comb += sig_axon.eq(inp[d])
+        # growth: a blank cell with exactly one A becomes an axon, with no A and one D a dendrite
+        blank = own.type == BLANK
+        to_axon = blank & _onehot(a_in)
+        to_dend = blank & (a_in == 0) & _onehot(d_in)
+        g_type = Signal(2)
+        g_gate = Signal(3)
+        g_changed = Signal()
+        with m.If(to_axon):
+            m.d.comb += [g_type.eq(AXON), g_gate.eq(_encode(a_in)), g_changed.eq(1)]
+        with m.Elif(to_dend):
+            m.d.comb += [g_type.eq(DENDRITE), g_gate.eq(_encode(d_in)), g_changed.eq(1)]
+        with m.Else():
+            m.d.comb += [g_type.eq(own.type), g_gate.eq(own.gate)]
+
+        valid = cut_valid("sum", valid)
+        own = cut("sum", own, layout)
+        signal = cut("sum", signal, 1)
+        s_neuron = cut("sum", s_neuron, signed(5))
+        acc_drive = cut("sum", acc_drive, signed(acc_bits))
+        sig_dend = cut("sum", sig_dend, signed(2))
+        sig_axon = cut("sum", sig_axon, signed(2))
+        g_type = cut("sum", g_type, 2)
+        g_gate = cut("sum", g_gate, 3)
+        g_changed = cut("sum", g_changed, 1)
+
+        # --- the neuron's accumulator ---------------------------------------------------
+        raw_bits = acc_bits + 2
+        raw = Signal(signed(raw_bits))
+        m.d.comb += raw.eq(acc_drive + s_neuron)
+
+        valid = cut_valid("acc", valid)
+        own = cut("acc", own, layout)
+        signal = cut("acc", signal, 1)
+        raw = cut("acc", raw, signed(raw_bits))
+        sig_dend = cut("acc", sig_dend, signed(2))
+        sig_axon = cut("acc", sig_axon, signed(2))
+        g_type = cut("acc", g_type, 2)
+        g_gate = cut("acc", g_gate, 3)
+        g_changed = cut("acc", g_changed, 1)
+
+        # acc' = sat(raw); fire when acc' > threshold, keep acc' when acc' >= reset_below.
+        # The two comparisons of acc' are made on raw, beside the saturation (a constant
+        # bound inside the accumulator's range compares the same on raw and on sat(raw)).
+        acc_sat = Signal(signed(p.acc_bits))
+        m.d.comb += acc_sat.eq(Mux(raw > p.acc_max, p.acc_max, Mux(raw < p.acc_min, p.acc_min, raw)))
+        fire = _sat_compare(raw, p.threshold + 1, p.acc_min, p.acc_max)
+        keep = _sat_compare(raw, p.reset_below, p.acc_min, p.acc_max)
+
+        # --- the outputs ----------------------------------------------------------------
+        gn, sn = self.grow_next, self.signal_next
+        m.d.comb += [
+            gn.type.eq(g_type), gn.gate.eq(g_gate), gn.acc.eq(own.acc), gn.sig.eq(own.sig),
+            sn.type.eq(own.type), sn.gate.eq(own.gate),
+            self.changed.eq(valid & g_changed),
+            self.out_valid.eq(valid),
+        ]
+        with m.Switch(own.type):
+            with m.Case(NEURON):
+                # fire when acc' > threshold (acc' := 0); reset when acc' < reset_below
+                with m.If(fire):
+                    m.d.comb += sn.sig.eq(1)
+                with m.Elif(keep):
+                    m.d.comb += sn.acc.eq(acc_sat)
+            with m.Case(AXON):
+                m.d.comb += sn.sig.eq(sig_axon)
+            with m.Case(DENDRITE):
+                m.d.comb += sn.sig.eq(sig_dend)
+        m.d.comb += self.next.eq(Mux(signal, sn, gn))
         return m
 
+    def _receive(self, m):
+        """What the six neighbours send: growth signals ``a_in``/``d_in`` and signals ``inp``.
 
-class _Receive(Elaboratable):
-    """What the six neighbours send: growth signals ``a_in``/``d_in`` and signals ``inp``.
-
-    ``a_in[d]`` / ``d_in[d]``: ``nbr(c, d)`` emits an axon / dendrite growth signal toward
-    ``opp(d)`` on this tick; ``inp[d]``: the value ``nbr(c, d)`` emitted toward ``opp(d)``
-    at the end of the previous signaling step.
-    """
-
-    def __init__(self, cell):
-        self.cell = cell
-        self.a_in = Signal(6)
-        self.d_in = Signal(6)
-        self.inp = Signal(data.ArrayLayout(signed(2), 6))
-
-    def elaborate(self, platform):
-        m = Module()
-        c = self.cell
-        p = c.preset
+        ``a_in[d]`` / ``d_in[d]``: ``nbr(c, d)`` emits an axon / dendrite growth signal toward
+        ``opp(d)`` on this tick; ``inp[d]``: the value ``nbr(c, d)`` emitted toward ``opp(d)``
+        at the end of the previous signaling step.
+        """
+        p = self._preset
+        a_in = Signal(6)
+        d_in = Signal(6)
+        inp = Signal(data.ArrayLayout(signed(2), 6))
         a_bits, d_bits = [], []
         for d in range(6):
             e = d ^ 1
-            n = c.nbr[d]
+            n = self.nbr[d]
             n_axon_e = n.gate == e
             if p.dual_axon:
                 n_axon_e = n_axon_e | (n.gate == (e ^ 1))
@@ -160,106 +313,23 @@ class _Receive(Elaboratable):
             d_bits.append((is_neuron & ~n_axon_e) | ((n.type == DENDRITE) & n.grow[e]))
             fired = is_neuron & (n.sig == 1)
             with m.If((n.type == AXON) | ((n.type == DENDRITE) & (n.gate == e))):
-                m.d.comb += self.inp[d].eq(n.sig)
+                m.d.comb += inp[d].eq(n.sig)
             with m.Elif(fired & (n.gate == e)):
-                m.d.comb += self.inp[d].eq(1)
+                m.d.comb += inp[d].eq(1)
             if p.dual_axon:
                 with m.Elif(fired & (n.gate == (e ^ 1))):
-                    m.d.comb += self.inp[d].eq(-1)
+                    m.d.comb += inp[d].eq(-1)
         m.d.comb += [
-            self.a_in.eq(Cat(*a_bits) & c.tick_a.replicate(6)),
-            self.d_in.eq(Cat(*d_bits) & c.tick_d.replicate(6)),
+            a_in.eq(Cat(*a_bits) & self.tick_a.replicate(6)),
+            d_in.eq(Cat(*d_bits) & self.tick_d.replicate(6)),
         ]
-        return m
+        return a_in, d_in, inp
 
 
-def _count(v):
-    return sum(v[i] for i in range(len(v)))
-
-
-class _GrowthRule(Elaboratable):
-    """A blank cell with exactly one A becomes an axon; with no A and one D, a dendrite."""
-
-    def __init__(self, cell, rx):
-        self.cell, self.rx = cell, rx
-
-    def elaborate(self, platform):
-        m = Module()
-        c, a_in, d_in = self.cell, self.rx.a_in, self.rx.d_in
-        own, out = c.own, c.grow_next
-        blank = own.type == BLANK
-        to_axon = blank & (_count(a_in) == 1)
-        to_dend = blank & (a_in == 0) & (_count(d_in) == 1)
-        m.d.comb += [out.acc.eq(own.acc), out.sig.eq(own.sig)]
-        with m.If(to_axon):
-            m.d.comb += [out.type.eq(AXON), out.gate.eq(_encode(a_in)), c.changed.eq(1)]
-        with m.Elif(to_dend):
-            m.d.comb += [out.type.eq(DENDRITE), out.gate.eq(_encode(d_in)), c.changed.eq(1)]
-        with m.Else():
-            m.d.comb += [out.type.eq(own.type), out.gate.eq(own.gate)]
-        return m
-
-
-class _Accumulate(Elaboratable):
-    """Neuron: ``acc_sat = sat(acc + sum of weighted dendrite inputs + drive)``."""
-
-    def __init__(self, cell, rx):
-        self.cell, self.rx = cell, rx
-        self.acc_sat = Signal(signed(cell.preset.acc_bits))
-
-    def elaborate(self, platform):
-        m = Module()
-        c, inp = self.cell, self.rx.inp
-        p = c.preset
-        g = c.own.gate
-        terms = []
-        for d in range(6):
-            is_axon_dir = g == d
-            if p.dual_axon:
-                is_axon_dir = is_axon_dir | (g == (d ^ 1))
-            w = Mux(c.sign[d], inp[d], -inp[d]) if p.sign_mask else inp[d]
-            terms.append(Mux(is_axon_dir, 0, w))
-        raw = (c.own.acc + sum(terms) + c.drive)
-        with m.If(raw > p.acc_max):
-            m.d.comb += self.acc_sat.eq(p.acc_max)
-        with m.Elif(raw < p.acc_min):
-            m.d.comb += self.acc_sat.eq(p.acc_min)
-        with m.Else():
-            m.d.comb += self.acc_sat.eq(raw)
-        return m
-
-
-class _SignalRule(Elaboratable):
-    """The new sig and acc of each type after one signaling step."""
-
-    def __init__(self, cell, rx, acc):
-        self.cell, self.rx, self.acc = cell, rx, acc
-
-    def elaborate(self, platform):
-        m = Module()
-        c, inp, acc_sat = self.cell, self.rx.inp, self.acc.acc_sat
-        p = c.preset
-        own, out = c.own, c.signal_next
-        g = own.gate
-        m.d.comb += [out.type.eq(own.type), out.gate.eq(own.gate)]
-        with m.Switch(own.type):
-            with m.Case(NEURON):
-                # fire when acc' > threshold (acc' := 0); reset when acc' < reset_below
-                with m.If(acc_sat > p.threshold):
-                    m.d.comb += out.sig.eq(1)
-                with m.Elif(acc_sat >= p.reset_below):
-                    m.d.comb += out.acc.eq(acc_sat)
-            with m.Case(AXON):
-                # copies its parent
-                with m.Switch(g):
-                    for d in range(6):
-                        with m.Case(d):
-                            m.d.comb += out.sig.eq(inp[d])
-            with m.Case(DENDRITE):
-                # clamp(sum of the inputs from d != gate, -1, 1)
-                total = sum(Mux(g == d, 0, inp[d]) for d in range(6))
-                with m.If(total > 0):
-                    m.d.comb += out.sig.eq(1)
-                with m.Elif(total < 0):
-                    m.d.comb += out.sig.eq(-1)
-        return m
+def _sat_compare(raw, bound, lo, hi):
+    """``sat(raw, lo, hi) >= bound`` for a constant ``bound``, computed on ``raw``."""
+    if bound <= lo:
+        return Const(1)
+    if bound > hi:
+        return Const(0)
+    return raw >= bound

@@ -83,7 +83,9 @@ class Controller(wiring.Component):
         cmd, rsp = self.cmd, self.rsp
 
         m.d.sync += self.cycles.eq(self.cycles + 1)
-        # a read port's enable defaults to 1: hold the read data unless a state reads
+        # a read port's enable defaults to 1: hold the read data unless a state reads.  The
+        # memories' addresses are registers, whatever the state (only the enables depend on
+        # the state), so that no state logic lies on a block RAM's address path.
         m.d.comb += self.pheno_rd.en.eq(0)
 
         opcode = Signal(8)
@@ -94,13 +96,29 @@ class Controller(wiring.Component):
         buf_bits = max(seg_bits, st_bits)
         buf = Signal(data.ArrayLayout(unsigned(buf_bits), max(L - 1, 1)))
         ack_word = Signal(32)
+        rd_row = Signal(self.pheno_rd.data.shape(), reset_less=True)
+        rd_addr = Signal(range(max(W, 2)))
         status_cycles = Signal(proto.CYCLE_BITS)
+        # the cycle counter when the last command word was accepted and when done last rose,
+        # and (for STATUS) those of the command before the STATUS
+        acc_cycles = Signal(proto.CYCLE_BITS)
+        done_cycles = Signal(proto.CYCLE_BITS)
+        prev_acc = Signal(proto.CYCLE_BITS)
+        prev_done = Signal(proto.CYCLE_BITS)
+        # cycles of the running command spent waiting on the host (a data word not offered,
+        # a response word not taken): done - accepted - waits is what the timing model
+        # predicts for any host, however slow its link
+        waits = Signal(32)
+        done_waits = Signal(32)
+        prev_waits = Signal(32)
+        wait_now = Signal()
 
         # growth state and results
         g_tick = Signal(16)
         g_phase = Signal(range(max(period, 2)))
         g_chg = Signal()
         g_ticks = Signal(16)
+        g_at_limit = Signal()           # the tick now running is the last one allowed
         g_stable = Signal()
         grown = Signal()
         steps = Signal(16)
@@ -118,7 +136,8 @@ class Controller(wiring.Component):
             m.d.sync += [rsp.payload.data.eq(value), rsp.payload.last.eq(last),
                          rsp.valid.eq(1)]
             if last:
-                m.d.sync += self.done.eq(1)
+                m.d.sync += [self.done.eq(1), done_cycles.eq(self.cycles + 1),
+                             done_waits.eq(waits)]
 
         def finish(ack):
             """Issue the acknowledge now if the output register is free, else wait in ACK."""
@@ -126,6 +145,7 @@ class Controller(wiring.Component):
                 emit(ack, 1)
                 m.next = "IDLE"
             with m.Else():
+                m.d.comb += wait_now.eq(1)
                 m.d.sync += ack_word.eq(ack)
                 m.next = "ACK"
 
@@ -142,7 +162,7 @@ class Controller(wiring.Component):
         emit_word = Signal(32)
         emit_ack = Signal(32)
         info = proto.info_words(self._design)
-        m.d.comb += self.io.chan_index.eq(count)
+        m.d.comb += [self.io.chan_index.eq(count), self.pheno_rd.addr.eq(rd_addr)]
         with m.Switch(opcode):
             with m.Case(proto.OP_READ_OUTPUTS):
                 m.d.comb += [n_emit.eq(C), emit_word.eq(self.io.chan_value),
@@ -157,6 +177,14 @@ class Controller(wiring.Component):
                         m.d.comb += emit_word.eq(status_cycles[:32])
                     with m.Case(2):
                         m.d.comb += emit_word.eq(status_cycles[32:])
+                    with m.Case(3):
+                        m.d.comb += emit_word.eq(prev_acc[:32])
+                    with m.Case(4):
+                        m.d.comb += emit_word.eq(prev_done[:32])
+                    with m.Case(5):
+                        m.d.comb += emit_word.eq(Cat(prev_acc[32:], prev_done[32:]))
+                    with m.Case(6):
+                        m.d.comb += emit_word.eq(prev_waits)
             with m.Case(proto.OP_INFO):
                 m.d.comb += [n_emit.eq(proto.INFO_WORDS), emit_ack.eq(ack_of(proto.OP_INFO))]
                 with m.Switch(count):
@@ -174,7 +202,8 @@ class Controller(wiring.Component):
                 with m.If(cmd.valid):
                     op = cmd.payload[24:32]
                     m.d.sync += [opcode.eq(op), arg.eq(cmd.payload[:24]), count.eq(0),
-                                 lane.eq(0), word.eq(0)]
+                                 lane.eq(0), word.eq(0), rd_addr.eq(0),
+                                 acc_cycles.eq(self.cycles), waits.eq(0)]
                     with m.Switch(op):
                         with m.Case(proto.OP_LOAD_GENOTYPE):
                             m.next = "LOAD"
@@ -190,7 +219,10 @@ class Controller(wiring.Component):
                             m.d.sync += steps.eq(cmd.payload[:16])
                             m.next = "SIG_DRIVES" if n_in else "SIG_START"
                         with m.Case(proto.OP_STATUS):
-                            m.d.sync += status_cycles.eq(self.cycles)
+                            # (a STATUS may be accepted in the very cycle done is high)
+                            m.d.sync += [status_cycles.eq(self.cycles), prev_acc.eq(acc_cycles),
+                                         prev_done.eq(done_cycles),
+                                         prev_waits.eq(done_waits)]
                             m.next = "EMIT"
                         with m.Default():
                             m.next = "EMIT"
@@ -198,10 +230,10 @@ class Controller(wiring.Component):
             for state, port, bits, op in (("LOAD", self.geno_wr, seg_bits, proto.OP_LOAD_GENOTYPE),
                                           ("WRITE", self.pheno_wr, st_bits, proto.OP_WRITE_PHENOTYPE)):
                 with m.State(state):
-                    m.d.comb += cmd.ready.eq(1)
+                    m.d.comb += [cmd.ready.eq(1), wait_now.eq(~cmd.valid)]
+                    m.d.comb += [port.addr.eq(word), port.data.eq(pack_row(bits, cmd.payload))]
                     with m.If(cmd.valid):
-                        m.d.comb += [port.addr.eq(word), port.data.eq(pack_row(bits, cmd.payload)),
-                                     port.en.eq(lane == L - 1)]
+                        m.d.comb += port.en.eq(lane == L - 1)
                         if L > 1:
                             with m.Switch(lane):
                                 for l in range(L - 1):
@@ -217,24 +249,43 @@ class Controller(wiring.Component):
                                 m.d.sync += grown.eq(0)
                             finish(ack_of(op))
 
+            # READ_PHENOTYPE: a two-stage read pipeline, so that the memory's read data
+            # (a block RAM's slow output) goes straight into a register (``rd_row``): the
+            # memory holds the next row while ``rd_row`` is emitted lane by lane; both move
+            # on when the row's last lane is emitted (the read port holds its data while
+            # its enable is low, so a host that holds rsp.ready low loses nothing).
+            # The read address is a register of its own (rd_addr), so that nothing but a
+            # multiplexer lies between a register and the memory's address input.
             with m.State("READ_FETCH"):
-                m.d.comb += [self.pheno_rd.addr.eq(0), self.pheno_rd.en.eq(1)]
+                m.d.comb += self.pheno_rd.en.eq(1)
+                m.d.sync += rd_addr.eq(1 if W > 1 else 0)
+                m.next = "READ_FETCH2"
+
+            with m.State("READ_FETCH2"):
+                m.d.sync += [rd_row.eq(self.pheno_rd.data), rd_addr.eq(Mux(rd_addr == W - 1, 0, rd_addr + 1))]
+                m.d.comb += self.pheno_rd.en.eq(1)
                 m.next = "READ_EMIT"
 
             with m.State("READ_EMIT"):
+                m.d.comb += wait_now.eq(~can_emit)
                 with m.If(can_emit):
-                    emit(self.pheno_rd.data[lane].as_value(), 0)
+                    # rd_row shifts down by one cell per word emitted: lane 0 is the next
+                    # (no L-to-1 multiplexer before the response register)
+                    emit(rd_row[0].as_value(), 0)
                     m.d.sync += count.eq(count + 1)
                     with m.If(lane == L - 1):
-                        m.d.sync += [lane.eq(0), word.eq(word + 1)]
-                        m.d.comb += [self.pheno_rd.addr.eq(word + 1), self.pheno_rd.en.eq(1)]
+                        m.d.sync += [lane.eq(0), word.eq(word + 1), rd_row.eq(self.pheno_rd.data),
+                                     rd_addr.eq(Mux(rd_addr == W - 1, 0, rd_addr + 1))]
+                        m.d.comb += self.pheno_rd.en.eq(1)
                     with m.Else():
-                        m.d.sync += lane.eq(lane + 1)
+                        m.d.sync += [lane.eq(lane + 1),
+                                     rd_row.as_value().eq(rd_row.as_value() >> st_bits)]
                     with m.If(count == N - 1):
                         m.d.sync += ack_word.eq(ack_of(proto.OP_READ_PHENOTYPE))
                         m.next = "ACK"
 
             with m.State("GROW_START"):
+                m.d.sync += g_at_limit.eq(g_tick == cfg.max_growth_ticks - 1)
                 m.d.comb += [
                     self.sweep.start.eq(1), self.sweep.signal.eq(0),
                     self.sweep.init.eq(g_tick == 0),
@@ -255,14 +306,14 @@ class Controller(wiring.Component):
                         g_phase.eq(Mux(boundary, 0, g_phase + 1)),
                         g_chg.eq(~boundary & chg1),
                     ]
-                    with m.If(stable_now | (t1 == cfg.max_growth_ticks)):
+                    with m.If(stable_now | g_at_limit):
                         m.d.sync += [g_ticks.eq(t1), g_stable.eq(stable_now), grown.eq(1)]
                         finish(ack_of(proto.OP_GROW, Cat(t1[:16], stable_now)))
                     with m.Else():
                         m.next = "GROW_START"
 
             with m.State("SIG_DRIVES"):
-                m.d.comb += cmd.ready.eq(1)
+                m.d.comb += [cmd.ready.eq(1), wait_now.eq(~cmd.valid)]
                 with m.If(cmd.valid):
                     m.d.comb += [self.io.set.eq(1), self.io.set_index.eq(count),
                                  self.io.set_value.eq(cmd.payload)]
@@ -286,6 +337,7 @@ class Controller(wiring.Component):
                         m.next = "SIG_START"
 
             with m.State("EMIT"):
+                m.d.comb += wait_now.eq(~can_emit)
                 with m.If(can_emit):
                     with m.If(count < n_emit):
                         emit(emit_word, 0)
@@ -295,9 +347,13 @@ class Controller(wiring.Component):
                         m.next = "IDLE"
 
             with m.State("ACK"):
+                m.d.comb += wait_now.eq(~can_emit)
                 with m.If(can_emit):
                     emit(ack_word, 1)
                     m.next = "IDLE"
 
+        # latched in the cycle done is high (from registers only: no state logic, no adder)
         m.d.comb += self.busy.eq(~fsm.ongoing("IDLE"))
+        with m.If(self.busy & wait_now):
+            m.d.sync += waits.eq(waits + 1)
         return m

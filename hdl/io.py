@@ -15,11 +15,15 @@ number of words ends the table.
   table maps ``i`` to its entry and lane (a lane-granular write).  A matching entry presents
   its drives to the lanes (registered with the word into the ``cell_`` stage); all other
   words get 0.  The cell rule applies a drive only to a neuron.
-- Channels: the matched entry's channel masks travel with the word to the ``wb_`` stage,
-  where each channel accumulator adds the new ``sig`` of its cells (``+1`` for a neuron that
+- Channels: the matched entry's channel masks (``io_masks``, 0 for any other word) travel
+  with the word through the sweep's pipeline, which hands them back at its ``wb_`` stage
+  (``wb_masks``) with the word's new ``sig`` values; each channel accumulator adds the new
+  ``sig`` of its cells (``+1`` for a neuron that
   fired, an axon's or dendrite's ``sig``, 0 for a blank).  ``host.clear`` zeroes the sums
   (at the start of a burst).  Each sum is a signed ``chan_bits``-bit value, wide enough for
-  ``MAX_STEPS`` (65535) steps of every cell of the largest channel at +-1.
+  ``MAX_STEPS`` (65535) steps of every cell of the largest channel at +-1.  A channel's
+  adder takes only the lanes where one of its cells lies (a balanced tree of them), so a
+  channel of a few cells costs a few small adders whatever the lane count.
 """
 
 from amaranth import *
@@ -27,6 +31,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
+from .cell import tree_sum
 from .protocol import channel_bits
 
 __all__ = ["IOControl", "IOUnit", "io_table", "channel_bits"]
@@ -85,8 +90,11 @@ class IOUnit(wiring.Component):
     start : In(1)                       a pass starts: rewind the table pointer
     io_valid, io_addr : In              the word at the sweep's ``win_`` stage
     io_drive : Out(ArrayLayout(drive_bits, L))   its lanes' drives
+    io_masks : Out(L * C)               its channel masks (bit ``l * C + k``: lane l's cell is
+                                        in channel k), 0 for a word not in the table
     wb_valid : In(1)                    a signaling result at the ``wb_`` stage
     wb_sig : In(ArrayLayout(signed(2), L))
+    wb_masks : In(L * C)                the masks that travelled with that word
     host : In(IOControl)                drive writes, clear, channel read-out
     """
 
@@ -103,8 +111,10 @@ class IOUnit(wiring.Component):
             "io_valid": In(1),
             "io_addr": In(range(self._words + 1)),
             "io_drive": Out(data.ArrayLayout(unsigned(db), lanes)),
+            "io_masks": Out(lanes * config.n_channels),
             "wb_valid": In(1),
             "wb_sig": In(data.ArrayLayout(signed(2), lanes)),
+            "wb_masks": In(lanes * config.n_channels),
             "host": In(IOControl(config)),
         })
 
@@ -167,13 +177,11 @@ class IOUnit(wiring.Component):
 
         # channels
         if C:
-            # the masks travel with the word: win_ (lookup) -> cell_ -> wb_
-            cell_masks = Signal(mask_bits)
-            wb_masks = Signal(mask_bits)
-            m.d.sync += [cell_masks.eq(Mux(match, tab_masks, 0)), wb_masks.eq(cell_masks)]
+            m.d.comb += self.io_masks.eq(Mux(match, tab_masks, 0))
             sums = [Signal(signed(self._chan_bits), name=f"chan{k}") for k in range(C)]
             for k in range(C):
-                add = sum(Mux(wb_masks[l * C + k], self.wb_sig[l], 0) for l in range(L))
+                used = [l for l in range(L) if any(masks[l] >> k & 1 for _, masks in self._entries)]
+                add = tree_sum(Mux(self.wb_masks[l * C + k], self.wb_sig[l], 0) for l in used)
                 with m.If(self.host.clear):
                     m.d.sync += sums[k].eq(0)
                 with m.Elif(self.wb_valid):

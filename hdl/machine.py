@@ -48,6 +48,10 @@ class Machine(wiring.Component):
         if not isinstance(design, Design):
             raise ConfigError(f"the machine needs a machine.Design, not {type(design).__name__}")
         proto.check_channels(design.config)
+        if design.config.neuron_activity != "fired":
+            raise ConfigError(f"the gateware counts a channel's neurons by their firing only "
+                              f"(neuron_activity 'fired'), not {design.config.neuron_activity!r}; "
+                              f"run this configuration on the engine or emulator device")
         return super().__new__(cls, src_loc_at=src_loc_at + 1)
 
     def __init__(self, design, *, src_loc_at=0):
@@ -132,7 +136,9 @@ class Machine(wiring.Component):
             io.io_valid.eq(sweep.io_valid),
             io.io_addr.eq(sweep.io_addr),
             sweep.io_drive.eq(io.io_drive),
+            sweep.io_masks.eq(io.io_masks),
             io.wb_valid.eq(sweep.wb_valid),
             io.wb_sig.eq(sweep.wb_sig),
+            io.wb_masks.eq(sweep.wb_masks),
         ]
         return m

@@ -43,7 +43,7 @@ __all__ = [
 
 
 WORD_BITS = 32
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 #: first INFO word: "CBM" and the protocol version
 MAGIC = 0x43424D00 | PROTOCOL_VERSION
 #: the largest K of one SIGNAL command
@@ -65,8 +65,13 @@ OPCODES = {
     "grow": OP_GROW, "signal": OP_SIGNAL, "read_outputs": OP_READ_OUTPUTS,
 }
 
-#: STATUS: [ticks | stable << 16 | grown << 17, cycles[31:0], cycles[47:32]]
-STATUS_WORDS = 3
+#: STATUS: [ticks | stable << 16 | grown << 17, cycles[31:0], cycles[47:32],
+#: accepted[31:0], done[31:0], accepted[47:32] | done[47:32] << 16, waits]: the cycle
+#: counter when the STATUS word was accepted, then when the previous command's word was
+#: accepted and when its ``done`` rose, and the cycles that command waited on the host (a
+#: data word not offered, a response word not taken); so a host at the end of a serial line
+#: checks the timing model: ``done - accepted - waits`` is the model's count
+STATUS_WORDS = 7
 #: INFO: see ``info_words``
 INFO_WORDS = 8
 STABLE_BIT = 16

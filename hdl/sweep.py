@@ -2,41 +2,62 @@
 
 A pass reads the phenotype and genotype memories in raster order, one word of ``L`` cells
 per clock, pushes the words through the ``Window`` (delay lines and boundary
-multiplexers), updates the centre word in ``L`` ``Cell`` lanes and writes the new state
-back in place.  Stages (signal prefixes), with ``k`` the pass cycle (0 = the cycle after
-``start``), ``W = N/L`` words, ``R = X*Y/L`` the window's centre delay:
+multiplexers), updates the centre word in ``L`` pipelined ``Cell`` lanes and writes the new
+state back in place.  Every word carries a valid bit from the read address on; from the
+window's centre on it also carries its address and its I/O unit channel masks, through the
+same number of register stages as its data, so the pipeline's depth is two parameters of
+``machine.timing`` (``READ_STAGES``, ``RULE_STAGES``) and nothing else depends on it.
+Stages (signal prefixes), with ``k`` the pass cycle (0 = the cycle after ``start``),
+``W = N/L`` words, ``R = X*Y/L`` the window's centre delay, ``F = READ_STAGES`` (2) and
+``S = RULE_STAGES`` (2):
 
-========  ===================  ===========================================================
-stage     cycle of word ``w``  what happens
-========  ===================  ===========================================================
-``rd_``   ``w``                read address ``w`` issued to both memories (``k < W``)
-(memory)  ``w + 1``            the memories' read data registers hold word ``w``
-``fe_``   ``w + 2``            the window's input register holds word ``w``; on growth
-                               tick 0 the seed state replaces the memory's state (a neuron
-                               where NS is set on the seed lattice, else blank)
-``win_``  ``w + 2 + R``        ``w`` is the window centre; neighbours muxed (blank outside
-                               a closed face); the I/O unit looks up the drives
-``cell_`` ``w + 3 + R``        the lanes' input registers; ``L`` combinational cell rules
-``wb_``   ``w + 4 + R``        the results' registers, written back to address ``w``
-========  ===================  ===========================================================
+==========  ======================  ===========================================================
+stage       cycle of word ``w``     what happens
+==========  ======================  ===========================================================
+``rd_``     ``w``                   read address ``w`` issued to both memories
+``mem_``    ``w + 1``               the memories' read data registers hold word ``w``
+``rdr_``    ``w + F``               the read data's output register(s)
+``fe_``     ``w + F + 1``           the window's input register holds word ``w``; on growth
+                                    tick 0 the seed state replaces the memory's state (a
+                                    neuron, gate ``G mod 6`` from a table, where NS is set on
+                                    the seed lattice, else blank)
+``win_``    ``w + F + 1 + R``       ``w`` is the window centre; neighbours muxed (blank
+                                    outside a closed face); the I/O unit looks up the drives
+                                    and channel masks
+``cell_``   ``w + F + 2 + R`` ...   the ``S`` pipeline ranks of the cell rule (the first holds
+                                    what the neighbours send and the weighted terms)
+``wb_``     ``w + F + S + 2 + R``   the results' registers, written back to address ``w``
+==========  ======================  ===========================================================
 
-``done`` is asserted in cycle ``k = W + R + 3`` (the last write), so a pass takes
-``W + R + 4`` cycles from the ``start`` strobe to ``done`` (``machine.timing``).
-``changed`` (valid with ``done``) is set when any cell changed type during the pass.
+``done`` is the write-back of the word whose address is ``W - 1`` (``k = W + R + F + S + 1``;
+a ``last`` flag set at ``win_`` travels with the word),
+so a pass takes ``W + R + PIPELINE_STAGES`` cycles from the ``start`` strobe to ``done``
+(``PIPELINE_STAGES = F + S + 2``, ``machine.timing``).  ``changed`` (valid with ``done``) is
+set when any cell changed type during the pass.
 """
 
 from amaranth import *
 from amaranth.lib import data, wiring
-from amaranth.lib.memory import ReadPort, WritePort
+from amaranth.lib.memory import Memory, ReadPort, WritePort
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
 from machine.phenotype import BLANK, NEURON
+from machine.timing import Timing
 
 from .cell import Cell, state_layout
 from .window import Window
 
-__all__ = ["SweepControl", "Sweep"]
+__all__ = ["SweepControl", "Sweep", "delay"]
+
+
+def delay(m, value, n, name, reset_less=True):
+    """``value`` through ``n`` registers (``n = 0``: ``value`` itself)."""
+    for i in range(n):
+        reg = Signal(len(value), name=f"{name}_d{i + 1}", reset_less=reset_less)
+        m.d.sync += reg.eq(value)
+        value = reg
+    return value
 
 
 class SweepControl(wiring.Signature):
@@ -66,8 +87,7 @@ class Sweep(wiring.Component):
 
     Parameters
     ----------
-    config : ``machine.MachineConfig``
-    lanes : cells per memory word (already validated by ``Machine``)
+    design : ``machine.Design`` (already validated)
 
     Members
     -------
@@ -78,14 +98,20 @@ class Sweep(wiring.Component):
     io_valid, io_addr : Out                       the word at the ``win_`` stage
     io_drive : In(ArrayLayout(drive_bits, L))     its drives (from the I/O unit), registered
                                                   with the word into the lanes
+    io_masks : In(L * C)                          its channel masks (lane-major), which travel
+                                                  with the word to ``wb_``
     wb_valid : Out(1)                             a signaling result at the ``wb_`` stage
     wb_sig : Out(ArrayLayout(signed(2), L))       its new sig per lane
+    wb_masks : Out(L * C)                         the channel masks that came with it
     """
 
     def __init__(self, design):
         config, lanes = design.config, design.lanes
         self._config = config
         self._lanes = lanes
+        timing = Timing(design)
+        self._read_stages = timing.read_stages
+        self._rule_stages = timing.rule_stages
         preset = config.preset
         X, Y, Z = config.size
         self._words = config.n_cells // lanes
@@ -93,6 +119,7 @@ class Sweep(wiring.Component):
         self._state = state_layout(preset.acc_bits)
         self._pheno_row = data.ArrayLayout(self._state, lanes)
         self._geno_row = data.ArrayLayout(unsigned(preset.segment_bits), lanes)
+        self._mask_bits = lanes * config.n_channels
         aw = ceil_log2(self._words)
         super().__init__({
             "ctl": In(SweepControl()),
@@ -102,8 +129,10 @@ class Sweep(wiring.Component):
             "io_valid": Out(1),
             "io_addr": Out(range(self._words + 1)),
             "io_drive": In(data.ArrayLayout(unsigned(config.drive_bits), lanes)),
+            "io_masks": In(self._mask_bits),
             "wb_valid": Out(1),
             "wb_sig": Out(data.ArrayLayout(signed(2), lanes)),
+            "wb_masks": Out(self._mask_bits),
         })
 
     pheno_row = property(lambda self: self._pheno_row)
@@ -121,87 +150,100 @@ class Sweep(wiring.Component):
         R = self._centre
         P = X // L
         ctl = self.ctl
-        last_k = W + R + 3
 
-        # --- pass control ---------------------------------------------------------------
+        # --- pass control: the pass's parameters, latched at its start --------------------
         active = Signal()
-        k = Signal(range(last_k + 1))
-        init = Signal()
-        done = active & (k == last_k)
-        m.d.comb += [ctl.done.eq(done), ctl.busy.eq(active)]
+        p_init, p_signal, p_tick_a, p_tick_d = Signal(), Signal(), Signal(), Signal()
         with m.If(ctl.start):
-            m.d.sync += [active.eq(1), k.eq(0), init.eq(ctl.init)]
-        with m.Elif(active):
-            m.d.sync += k.eq(k + 1)
-            with m.If(done):
-                m.d.sync += active.eq(0)
+            m.d.sync += [active.eq(1), p_init.eq(ctl.init), p_signal.eq(ctl.signal),
+                         p_tick_a.eq(ctl.tick_a), p_tick_d.eq(ctl.tick_d)]
+        m.d.comb += ctl.busy.eq(active)
 
         # --- rd_: address generation ----------------------------------------------------
-        rd_valid = active & (k < W)
-        rd_addr = Mux(k < W, k, 0)
+        rd_valid = Signal()
+        rd_addr = Signal(range(W))
+        with m.If(ctl.start):
+            m.d.sync += [rd_valid.eq(1), rd_addr.eq(0)]
+        with m.Elif(rd_valid):
+            m.d.sync += rd_addr.eq(rd_addr + 1)
+            with m.If(rd_addr == W - 1):
+                m.d.sync += [rd_valid.eq(0), rd_addr.eq(0)]
         m.d.comb += [
             self.pheno_rd.addr.eq(rd_addr), self.pheno_rd.en.eq(1),
             self.geno_rd.addr.eq(rd_addr), self.geno_rd.en.eq(1),
         ]
 
-        # seed lattice of the word being read (only used on growth tick 0)
+        # --- mem_, rdr_: the read data and its output register(s) -------------------------
+        mem_valid = Signal()
+        m.d.sync += mem_valid.eq(rd_valid)
+        rdr_pheno = delay(m, self.pheno_rd.data.as_value(), self._read_stages - 1, "rdr_pheno")
+        rdr_geno = delay(m, self.geno_rd.data.as_value(), self._read_stages - 1, "rdr_geno")
+        rdr_valid = delay(m, mem_valid, self._read_stages - 1, "rdr_valid", reset_less=False)
+        rdr_pheno = self._pheno_row(rdr_pheno)
+        rdr_geno = self._geno_row(rdr_geno)
+
+        # seed lattice of the word at rdr_ (only used on growth tick 0): counters of x, y, z
+        # modulo the lattice, advanced by the valid bit that comes with the word
         sx, sy, sz = preset.seed_lattice
         on_lattice = Const((1 << L) - 1, L)
         if (sx, sy, sz) != (1, 1, 1):
-            rd_xw = Signal(range(max(P, 2)))
-            rd_y = Signal(range(max(Y, 2)))
-            rd_xm = Signal(range(max(sx, 2)))
-            rd_ym = Signal(range(max(sy, 2)))
-            rd_zm = Signal(range(max(sz, 2)))
+            fe_xw = Signal(range(max(P, 2)))
+            fe_y = Signal(range(max(Y, 2)))
+            fe_xm = Signal(range(max(sx, 2)))
+            fe_ym = Signal(range(max(sy, 2)))
+            fe_zm = Signal(range(max(sz, 2)))
             with m.If(ctl.start):
-                m.d.sync += [rd_xw.eq(0), rd_y.eq(0), rd_xm.eq(0), rd_ym.eq(0), rd_zm.eq(0)]
-            with m.Elif(rd_valid):
-                with m.If(rd_xw == P - 1):
-                    m.d.sync += [rd_xw.eq(0), rd_xm.eq(0)]
-                    with m.If(rd_y == Y - 1):
-                        m.d.sync += [rd_y.eq(0), rd_ym.eq(0),
-                                     rd_zm.eq(Mux(rd_zm == sz - 1, 0, rd_zm + 1))]
+                m.d.sync += [fe_xw.eq(0), fe_y.eq(0), fe_xm.eq(0), fe_ym.eq(0), fe_zm.eq(0)]
+            with m.Elif(rdr_valid):
+                with m.If(fe_xw == P - 1):
+                    m.d.sync += [fe_xw.eq(0), fe_xm.eq(0)]
+                    with m.If(fe_y == Y - 1):
+                        m.d.sync += [fe_y.eq(0), fe_ym.eq(0),
+                                     fe_zm.eq(Mux(fe_zm == sz - 1, 0, fe_zm + 1))]
                     with m.Else():
-                        m.d.sync += [rd_y.eq(rd_y + 1),
-                                     rd_ym.eq(Mux(rd_ym == sy - 1, 0, rd_ym + 1))]
+                        m.d.sync += [fe_y.eq(fe_y + 1),
+                                     fe_ym.eq(Mux(fe_ym == sy - 1, 0, fe_ym + 1))]
                 with m.Else():
-                    m.d.sync += rd_xw.eq(rd_xw + 1)
+                    m.d.sync += fe_xw.eq(fe_xw + 1)
                     step = L % sx
                     if step:
-                        m.d.sync += rd_xm.eq(Mux(rd_xm >= sx - step, rd_xm - (sx - step),
-                                                 rd_xm + step))
+                        m.d.sync += fe_xm.eq(Mux(fe_xm >= sx - step, fe_xm - (sx - step),
+                                                 fe_xm + step))
             # lane l has x = xw*L + l: on the lattice when (xm + l) % sx == 0
-            rd_lat = Cat(*((rd_xm == ((-l) % sx)) & (rd_ym == 0) & (rd_zm == 0)
-                           for l in range(L)))
-            on_lattice = Signal(L)
-            m.d.sync += on_lattice.eq(rd_lat)            # aligned with the read data
+            on_lattice = Cat(*((fe_xm == ((-l) % sx)) & (fe_ym == 0) & (fe_zm == 0)
+                               for l in range(L)))
 
         # --- fe_: fetched words, seed initialisation ------------------------------------
-        # The window's input port is the fe_ register: the word read in the previous cycle,
-        # or on growth tick 0 the seed state (neuron where NS is set on the lattice).
+        # The window's input port is the fe_ register: the word read, or on growth tick 0
+        # the seed state (neuron where NS is set on the lattice, gate G mod 6 from a table).
         m.submodules.window = window = Window(cfg.size, L, preset.wrap, self._state,
                                               preset.segment_bits)
         assert window.centre_delay == R
+        fe_valid = Signal()
+        m.d.sync += fe_valid.eq(rdr_valid)
+        m.d.comb += window.i_valid.eq(fe_valid)
         for l in range(L):
-            seg = self.geno_rd.data[l]
+            seg = rdr_geno[l]
             fe = window.i[l]
+            mod6 = Memory(shape=3, depth=64, init=[g % 6 for g in range(64)])
+            m.submodules[f"fe_mod6_{l}"] = mod6
+            mod6_rd = mod6.read_port(domain="comb")
+            m.d.comb += mod6_rd.addr.eq(seg[:6])
             m.d.sync += fe.seg.eq(seg)
-            with m.If(init):
+            with m.If(p_init):
                 with m.If(seg[6] & on_lattice[l]):
-                    m.d.sync += [fe.state.type.eq(NEURON), fe.state.gate.eq(seg[:6] % 6)]
+                    m.d.sync += [fe.state.type.eq(NEURON), fe.state.gate.eq(mod6_rd.data)]
                 with m.Else():
                     m.d.sync += [fe.state.type.eq(BLANK), fe.state.gate.eq(0)]
                 m.d.sync += [fe.state.acc.eq(0), fe.state.sig.eq(0)]
             with m.Else():
-                m.d.sync += fe.state.eq(self.pheno_rd.data[l])
+                m.d.sync += fe.state.eq(rdr_pheno[l])
 
         # --- win_: the window centre, its neighbours; the I/O unit looks up the drives ----
-        win_valid = Signal()
+        win_valid = window.valid
         win_addr = Signal(range(W + 1))
         m.d.comb += [
             window.start.eq(ctl.start),
-            win_valid.eq(active & (k >= R + 2) & (k <= R + W + 1)),
-            window.valid.eq(win_valid),
             self.io_valid.eq(win_valid),
             self.io_addr.eq(win_addr),
         ]
@@ -210,47 +252,53 @@ class Sweep(wiring.Component):
         with m.Elif(win_valid):
             m.d.sync += win_addr.eq(win_addr + 1)
 
-        # --- cell_: the lanes; their input ports are this stage's registers ---------------
-        cell_valid = Signal()
-        cell_addr = Signal(range(W + 1))
-        m.d.sync += [cell_valid.eq(win_valid), cell_addr.eq(win_addr)]
-        wb_valid = Signal()
-        wb_addr = Signal(range(W))
-        wb_state = Signal(self._pheno_row)
-        wb_changed = Signal()
-        changed = []
+        # --- cell_: the lanes, fed from the window's multiplexers; RULE_STAGES ranks -------
+        # The word's address and channel masks travel beside it as a tag, through as many
+        # registers as the lanes take.
         lanes = []
         for l in range(L):
-            lane = Cell(preset, cfg.drive_bits)
+            lane = Cell(preset, cfg.drive_bits, self._rule_stages)
             m.submodules[f"cell{l}"] = lane
             lanes.append(lane)
             own = window.own[l]
-            m.d.sync += [
+            m.d.comb += [
+                lane.valid.eq(win_valid),
                 lane.own.eq(own.state),
                 lane.sign.eq(own.seg[7:13] if preset.sign_mask else 0),
                 lane.nbr.eq(window.nbr[l]),
                 lane.drive.eq(self.io_drive[l]),
+                lane.tick_a.eq(p_tick_a), lane.tick_d.eq(p_tick_d), lane.signal.eq(p_signal),
             ]
-            with m.If(ctl.start):
-                m.d.sync += [lane.tick_a.eq(ctl.tick_a), lane.tick_d.eq(ctl.tick_d),
-                             lane.signal.eq(ctl.signal)]
-            m.d.sync += wb_state[l].eq(lane.next)
-            changed.append(lane.changed)
-        signal = lanes[0].signal
+        win_last = Signal()
+        m.d.comb += win_last.eq(win_addr == W - 1)
+        out_tag = delay(m, Cat(win_addr, win_last, self.io_masks), lanes[0].latency, "cell_tag")
 
         # --- wb_: write-back ------------------------------------------------------------
+        wb_valid = Signal()
+        wb_addr = Signal(range(W + 1))
+        wb_last = Signal()
+        wb_masks = Signal(self._mask_bits)
+        wb_state = Signal(self._pheno_row)
+        wb_changed = Signal()
         m.d.sync += [
-            wb_valid.eq(cell_valid),
-            wb_addr.eq(cell_addr),
-            wb_changed.eq(cell_valid & ~signal & Cat(*changed).any()),
+            wb_valid.eq(lanes[0].out_valid),
+            Cat(wb_addr, wb_last, wb_masks).eq(out_tag),
+            wb_changed.eq(~p_signal & Cat(*(lane.changed for lane in lanes)).any()),
         ]
+        for l, lane in enumerate(lanes):
+            m.d.sync += wb_state[l].eq(lane.next)
+        done = wb_valid & wb_last
         m.d.comb += [
+            ctl.done.eq(done),
             self.pheno_wr.addr.eq(wb_addr),
             self.pheno_wr.data.eq(wb_state),
             self.pheno_wr.en.eq(wb_valid),
-            self.wb_valid.eq(wb_valid & signal),
+            self.wb_valid.eq(wb_valid & p_signal),
             self.wb_sig.eq(Cat(*(wb_state[l].sig for l in range(L)))),
+            self.wb_masks.eq(wb_masks),
         ]
+        with m.If(done):
+            m.d.sync += active.eq(0)
 
         # growth-change detection over the pass
         changed_acc = Signal()

@@ -16,9 +16,10 @@ from machine.errors import ConfigError
 
 from .machine import Machine
 
-__all__ = ["convert", "DEFAULT_NAME", "PORTS"]
+__all__ = ["convert", "convert_serial", "DEFAULT_NAME", "SERIAL_NAME", "PORTS", "SERIAL_PORTS"]
 
 DEFAULT_NAME = "cbm_machine"
+SERIAL_NAME = "cbm_serial"
 #: the top module's ports: name -> (direction, width)
 PORTS = {
     "clk": ("input", 1), "rst": ("input", 1),
@@ -26,11 +27,28 @@ PORTS = {
     "rsp__payload": ("output", 33), "rsp__valid": ("output", 1), "rsp__ready": ("input", 1),
     "busy": ("output", 1), "done": ("output", 1),
 }
+#: the serial top's ports (``hdl.serial_top.SerialTop``)
+SERIAL_PORTS = {
+    "clk": ("input", 1), "rst": ("input", 1), "rx": ("input", 1), "tx": ("output", 1),
+    "busy": ("output", 1), "bad_frames": ("output", 16),
+}
+
+
+def _check_name(name):
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise ConfigError(f"module name must be a Verilog identifier, not {name!r}")
 
 
 def convert(design, name=DEFAULT_NAME):
     """Verilog text of the machine for a ``machine.Design``."""
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-        raise ConfigError(f"module name must be a Verilog identifier, not {name!r}")
+    _check_name(name)
     machine = Machine(design)
     return verilog.convert(machine, name=name, emit_src=False)
+
+
+def convert_serial(design, divisor, name=SERIAL_NAME, **options):
+    """Verilog text of the machine behind its serial link and UART (``SerialTop``)."""
+    from .serial_top import SerialTop
+    _check_name(name)
+    top = SerialTop(design, divisor, **options)
+    return verilog.convert(top, name=name, emit_src=False)

@@ -77,49 +77,51 @@ def window_taps(size, lanes, wrap):
 class DelayLine(Elaboratable):
     """``o`` is ``i`` delayed by ``depth`` clock cycles (advancing every cycle).
 
-    ``depth`` 0 is a wire (``o is i``), 1 or 2 registers; a longer line is a ``Memory`` of
-    ``depth - 1`` rows written and read at the same, circulating address (the read port
-    returns the row's old contents; its data register is the last stage).  ``i`` and ``o``
-    are the storage's own signals (the write data, the last register or the read data), so a
-    chain of delay lines costs no extra signals.
+    ``depth`` 0 is a wire (``o is i``), 1 to 3 registers; a longer line is a ``Memory`` of
+    ``depth - 2`` rows written and read at the same, circulating address (the read port
+    returns the row's old contents) followed by an output register, so that the line's
+    output comes from a flip-flop (or a block RAM's output register), not from a RAM's
+    slow read data.  ``i`` is the storage's own write data (or first register), so a chain
+    of delay lines costs no extra signals.
     """
 
     def __init__(self, width, depth):
-        if not isinstance(depth, int) or depth < 0:
+        if not isinstance(depth, int) or isinstance(depth, bool) or depth < 0:
             raise ValueError(f"depth must be a non-negative integer, not {depth!r}")
         self._depth = depth
         self._width = width
         self._mem = None
         if depth == 0:
             self.i = self.o = Signal(width, name="dl_i")
-        elif depth <= 2:
+        elif depth <= 3:
             self.i = Signal(width, name="dl_i")
-            self._regs = [Signal(width, name=f"dl_r{n}") for n in range(depth)]
+            self._regs = [Signal(width, name=f"dl_r{n}", reset_less=True) for n in range(depth)]
             self.o = self._regs[-1]
         else:
-            self._mem = Memory(shape=width, depth=depth - 1, init=[])
+            self._mem = Memory(shape=width, depth=depth - 2, init=[])
             self._wr = self._mem.write_port()
             self._rd = self._mem.read_port()
             self.i = self._wr.data
-            self.o = self._rd.data
+            self.o = Signal(width, name="dl_o", reset_less=True)
 
     depth = property(lambda self: self._depth)
 
     def elaborate(self, platform):
         m = Module()
         k = self._depth
-        if 1 <= k <= 2:
+        if 1 <= k <= 3:
             prev = self.i
             for r in self._regs:
                 m.d.sync += r.eq(prev)
                 prev = r
-        elif k > 2:
-            rows = k - 1
+        elif k > 3:
+            rows = k - 2
             m.submodules.mem = self._mem
             ptr = Signal(range(rows), name="dl_ptr")
             m.d.sync += ptr.eq(Mux(ptr == rows - 1, 0, ptr + 1))
             m.d.comb += [self._wr.addr.eq(ptr), self._wr.en.eq(1),
                          self._rd.addr.eq(ptr), self._rd.en.eq(1)]
+            m.d.sync += self.o.eq(self._rd.data)
         return m
 
 
@@ -130,8 +132,11 @@ class Window(wiring.Component):
     -------
     i : In(ArrayLayout(cell_layout, L))     the newest word (chain input, advancing every
                                             cycle; the sweep's fe_ register)
+    i_valid : In(1)                         ``i`` holds a word of the pass; this bit travels
+                                            down the chain with the word
     start : In(1)                           a pass begins: the next valid centre is word 0
-    valid : In(1)                           the centre tap holds a word of this pass
+    valid : Out(1)                          the centre tap holds a word of the pass (the
+                                            ``i_valid`` that came with it)
     own : Out(ArrayLayout(cell_layout, L))  the centre word
     nbr : Out(ArrayLayout(ArrayLayout(NEIGHBOUR_LAYOUT, 6), L))
                                             each centre cell's neighbours, blank outside
@@ -146,8 +151,9 @@ class Window(wiring.Component):
         self._taps = window_taps(self._size, lanes, self._wrap)
         super().__init__({
             "i": In(data.ArrayLayout(self._cell, lanes)),
+            "i_valid": In(1),
             "start": In(1),
-            "valid": In(1),
+            "valid": Out(1),
             "own": Out(data.ArrayLayout(self._cell, lanes)),
             "nbr": Out(data.ArrayLayout(data.ArrayLayout(NEIGHBOUR_LAYOUT, 6), lanes)),
         })
@@ -170,9 +176,15 @@ class Window(wiring.Component):
                              word[l].seg[:6]) for l in range(L)))
 
         # --- the chain ------------------------------------------------------------------
+        # the words' valid bits travel beside them in a shift register of R flip-flops (not
+        # in the delay lines' memories: a reset clears it, so no word of a pass cut short by
+        # a reset is ever taken as valid)
+        vchain = Signal(R, name="win_vchain")
+        m.d.sync += vchain.eq(Cat(self.i_valid, vchain[:-1]) if R > 1 else self.i_valid)
         delays = sorted(set(self._taps.values()))
-        tap_value = {0: Value.cast(self.i)}
-        prev_delay, prev = 0, Value.cast(self.i)
+        head = Value.cast(self.i)
+        tap_value = {0: head}
+        prev_delay, prev = 0, head
         for n, dly in enumerate(delays):
             if dly == 0:
                 continue
@@ -199,7 +211,7 @@ class Window(wiring.Component):
             return Value.cast(short(tap_value[dly])[lane])
 
         centre = tap_full("c")
-        m.d.comb += self.own.eq(centre)
+        m.d.comb += [self.own.eq(centre), self.valid.eq(vchain[R - 1])]
 
         # --- centre coordinates ---------------------------------------------------------
         win_xw = Signal(range(max(P, 2)))

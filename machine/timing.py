@@ -8,22 +8,27 @@ words back to back from the cycle after the command word, and keeps ``rsp.ready`
 A command word offered right after the previous acknowledge is accepted at once.
 
 With ``N`` cells, ``L`` lanes, ``W = N / L`` memory words and ``R = X * Y / L`` (the sweep
-window's centre delay in words), one sweep pass takes ``W + R + 4`` cycles from its start
+window's centre delay in words), one sweep pass takes ``W + R + S`` cycles from its start
 strobe to its last write-back: the ``W`` reads (one word per cycle, the first in the cycle
-after the strobe), then ``R`` cycles until the last word is the window's centre, plus four
-register stages (the memory's read data, the window input, the cell inputs and the
-write-back register; the write happens in the cycle of the last).  The controller starts the
-next pass in the cycle after, so passes repeat every ``pass_period = W + R + 5`` cycles.
+after the strobe), then ``R`` cycles until the last word is the window's centre, plus
+``S = PIPELINE_STAGES`` register stages (``READ_STAGES``: the memory's read data and its
+output register; the window input; ``RULE_STAGES``: the cell rule's pipeline registers;
+the write-back register, the write happening in its cycle).
+The controller starts the next pass in the cycle after, so passes repeat every
+``pass_period = W + R + S + 1`` cycles (``S = 6``: ``W + R + 7``).
+
+The gateware builds its pipeline from ``READ_STAGES`` and ``RULE_STAGES`` (``hdl.sweep``,
+``hdl.cell``): changing one of them changes the hardware and this model together.
 Then (``n_in`` input cells, ``C`` channels):
 
 ==================  ===========================================================
 command             cycles
 ==================  ===========================================================
 INFO                ``INFO_WORDS + 2`` (= 10)
-STATUS              ``STATUS_WORDS + 2`` (= 5)
+STATUS              ``STATUS_WORDS + 2`` (= 9)
 LOAD_GENOTYPE       ``N + 1``
 WRITE_PHENOTYPE     ``N + 1``
-READ_PHENOTYPE      ``N + 3``
+READ_PHENOTYPE      ``N + 4``
 GROW                ``ticks * pass_period + 1`` (``ticks`` as ``emulator.grow`` counts)
 SIGNAL, K steps     ``n_in + 1 + K * pass_period`` for K > 0, ``n_in + 2`` for K = 0
 READ_OUTPUTS        ``C + 2``
@@ -37,14 +42,27 @@ from .checks import check_int
 from .design import Design
 from .errors import ConfigError
 
-__all__ = ["Timing", "STATUS_WORDS", "INFO_WORDS", "PIPELINE_STAGES"]
+__all__ = ["Timing", "STATUS_WORDS", "INFO_WORDS", "READ_STAGES", "RULE_STAGES",
+           "PIPELINE_STAGES", "pipeline_stages"]
 
 #: response lengths fixed by the host protocol (``hdl.protocol``; a test checks they agree)
-STATUS_WORDS = 3
+STATUS_WORDS = 7
 INFO_WORDS = 8
-#: register stages of a pass besides the W reads and the window delay R: memory read data,
-#: window input (fetch), cell inputs, write-back
-PIPELINE_STAGES = 4
+#: register stages between a memory read address and the window input: the memories' read
+#: data registers and one output register after them (a block RAM's output register)
+READ_STAGES = 2
+#: pipeline register ranks of the cell rule (``hdl.cell.Cell(stages=...)``, 1 to 3; the
+#: first holds what the neighbours send)
+RULE_STAGES = 2
+#: register stages of a pass besides the W reads and the window delay R: the read stages,
+#: the window input (fetch), the rule's stages, write-back
+PIPELINE_STAGES = READ_STAGES + 1 + RULE_STAGES + 1
+
+
+def pipeline_stages():
+    """``PIPELINE_STAGES`` as it stands now (read at call time, so that a test that changes
+    ``READ_STAGES`` or ``RULE_STAGES`` sees the model follow)."""
+    return READ_STAGES + 1 + RULE_STAGES + 1
 
 
 class Timing:
@@ -60,6 +78,21 @@ class Timing:
     lanes = property(lambda self: self._lanes)
 
     @property
+    def read_stages(self):
+        """``READ_STAGES``: register stages from a memory read address to the fetch stage."""
+        return READ_STAGES
+
+    @property
+    def rule_stages(self):
+        """``RULE_STAGES``: pipeline register ranks of the cell rule."""
+        return RULE_STAGES
+
+    @property
+    def pipeline_stages(self):
+        """``PIPELINE_STAGES``: a pass's register stages besides ``W`` and ``R``."""
+        return pipeline_stages()
+
+    @property
     def words(self):
         """Memory words: ``W = N / L``."""
         return self._config.n_cells // self._lanes
@@ -73,7 +106,7 @@ class Timing:
     @property
     def pass_cycles(self):
         """One sweep pass, from its start strobe to the cycle of its last write-back."""
-        return self.words + self.window_delay + PIPELINE_STAGES
+        return self.words + self.window_delay + pipeline_stages()
 
     @property
     def pass_period(self):
@@ -93,7 +126,7 @@ class Timing:
         return self._config.n_cells + 1
 
     def read_phenotype(self):
-        return self._config.n_cells + 3
+        return self._config.n_cells + 4
 
     def grow(self, ticks):
         """GROW that takes ``ticks`` growth ticks (``GrowthResult.ticks``)."""

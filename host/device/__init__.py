@@ -7,7 +7,10 @@ simulator, or the generated Verilog under Verilator (see ``host.device.base``).
 
 - ``base``: ``Device`` (the protocol's commands for a batch of modules), ``DeviceModules``;
 - ``registry``: device names, ``open_device``, ``DeviceBackend`` for the robot loop;
-- ``emulator``, ``sim``, ``verilator``: the back ends;
+- ``emulator``, ``sim``, ``verilator``, ``serial``: the back ends (``serial``: boards built
+  by ``cbm build``, ``--device serial:PORT[@BAUD]``);
+- ``verilator_serial``: the Verilated serial top behind a loopback TCP port (pyserial
+  ``socket://``), with optional byte faults, for testing the serial device without hardware;
 - ``protocol``: the host-side encoder of the wire format (``hdl.protocol``);
 - ``protocol_device``: a device of hardware machines reached through transports;
 - ``sim_driver``: driving a ``hdl.machine.Machine`` in Amaranth's simulator;

@@ -44,6 +44,12 @@ class Status:
     grown: bool
     #: the machine's cycle counter when the STATUS command was accepted
     cycles: int
+    #: ... when the command before the STATUS was accepted and when its done rose
+    last_accepted: int = None
+    last_done: int = None
+    #: ... and the cycles it waited on the host (``last_done - last_accepted - last_waits``
+    #: is the timing model's count whatever the host's speed)
+    last_waits: int = None
 
 
 @dataclass
@@ -95,9 +101,11 @@ class Protocol:
 
     def status(self):
         def dec(words, _):
-            w0, lo, hi = words
+            w0, lo, hi, acc_lo, done_lo, his, waits = words
             return Status(ticks=w0 & 0xFFFF, stable=bool(w0 >> STABLE_BIT & 1),
-                          grown=bool(w0 >> GROWN_BIT & 1), cycles=lo | (hi & 0xFFFF) << 32)
+                          grown=bool(w0 >> GROWN_BIT & 1), cycles=lo | (hi & 0xFFFF) << 32,
+                          last_accepted=acc_lo | (his & 0xFFFF) << 32,
+                          last_done=done_lo | (his >> 16 & 0xFFFF) << 32, last_waits=waits)
         return Request("status", OP_STATUS, [command_word(OP_STATUS)], STATUS_WORDS + 1, dec)
 
     def load_genotype(self, segments):

@@ -19,11 +19,16 @@ DEVICES = {
     "emulator": "the numpy golden model (the readable reference, batched)",
     "sim": "the gateware in Amaranth's simulator (slow; small boxes)",
     "verilator": "the generated Verilog compiled with Verilator",
+    "serial": "boards built by cbm build, on serial ports: serial:PORT[@BAUD][,PORT...]",
 }
 
 
 def check_device(name):
     """``name`` if it is a known device, else a ``ConfigError`` listing the devices."""
+    if isinstance(name, str) and name.startswith("serial:"):
+        from .serial import parse_serial_spec
+        parse_serial_spec(name)
+        return name
     if name not in DEVICES:
         raise ConfigError(f"unknown device {name!r}; devices: {', '.join(DEVICES)}")
     return name
@@ -35,6 +40,12 @@ def open_device(name, design: Design, n_modules, **options):
     if name in ("engine", "emulator"):
         from .emulator import EmulatorDevice, EngineDevice
         return (EngineDevice if name == "engine" else EmulatorDevice)(design, n_modules, **options)
+    if name.startswith("serial"):
+        from .serial import SerialDevice, parse_serial_spec
+        if name.startswith("serial:"):
+            port, baud = parse_serial_spec(name)
+            options = dict(options, port=port, baud=baud)
+        return SerialDevice(design, n_modules, **options)
     if name == "sim":
         from .sim import SimDevice
         return SimDevice(design, n_modules, **options)

@@ -47,15 +47,24 @@ def _need(tool, how):
         raise DeviceError(f"the verilator device needs {tool!r}, which is not on PATH; {how}")
 
 
-def build_library(design, quiet=True):
-    """Path of the compiled shared library for this configuration (built if needed)."""
-    from hdl.verilog import convert
+def build_library(design, quiet=True, serial=None):
+    """Path of the compiled shared library for this configuration (built if needed).
+
+    ``serial``: None for the bare machine (``verilator_harness.cpp``), or a dict of
+    ``hdl.verilog.convert_serial`` options (``divisor``, ...) for the machine behind its
+    serial link and UART (``verilator_serial_harness.cpp``).
+    """
+    from hdl.verilog import DEFAULT_NAME, SERIAL_NAME, convert, convert_serial
     root, version = _verilator_root()
     _need("perl", "install perl (Debian: apt-get install perl)")
     _need("make", "install make (Debian: apt-get install make)")
     _need("g++", "install a C++ compiler (Debian: apt-get install g++)")
-    verilog = convert(design)
-    harness = resources.files("host.device").joinpath("verilator_harness.cpp").read_text()
+    if serial is None:
+        verilog, top, harness_name = convert(design), DEFAULT_NAME, "verilator_harness.cpp"
+    else:
+        verilog = convert_serial(design, **serial)
+        top, harness_name = SERIAL_NAME, "verilator_serial_harness.cpp"
+    harness = resources.files("host.device").joinpath(harness_name).read_text()
     key = hashlib.sha256("\0".join([verilog, harness, version, sys.platform]).encode()).hexdigest()[:20]
     final = os.path.join(cache_dir(), "verilator", key)
     lib = os.path.join(final, "libcbm.so")
@@ -64,13 +73,13 @@ def build_library(design, quiet=True):
     os.makedirs(os.path.dirname(final), exist_ok=True)
     work = tempfile.mkdtemp(prefix="build-", dir=os.path.dirname(final))
     try:
-        with open(os.path.join(work, "cbm_machine.v"), "w") as f:
+        with open(os.path.join(work, f"{top}.v"), "w") as f:
             f.write(verilog)
         with open(os.path.join(work, "harness.cpp"), "w") as f:
             f.write(harness)
         env = dict(os.environ, VERILATOR_ROOT=root)
         env.setdefault("CXXFLAGS", "--std=c++20 -DVL_TIME_CONTEXT")
-        cmd = [sys.executable, "-m", "verilator", "--cc", "cbm_machine.v", "--top-module", "cbm_machine",
+        cmd = [sys.executable, "-m", "verilator", "--cc", f"{top}.v", "--top-module", top,
                "-O2", "--build", "-j", str(min(4, os.cpu_count() or 1)), "-Wno-fatal", "-Wno-lint",
                "-Wno-style", "-CFLAGS", "-fPIC -O2", "-MAKEFLAGS", "CXX=g++"]
         r = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
@@ -79,7 +88,7 @@ def build_library(design, quiet=True):
             raise DeviceError(f"Verilator could not build the machine: {' / '.join(tail)}")
         inc = os.path.join(root, "include")
         link = ["g++", "-shared", "-fPIC", "-O2", "-std=c++20", "-I", "obj_dir", "-I", inc,
-                "-I", os.path.join(inc, "vltstd"), "harness.cpp", "obj_dir/Vcbm_machine__ALL.a",
+                "-I", os.path.join(inc, "vltstd"), "harness.cpp", f"obj_dir/V{top}__ALL.a",
                 "obj_dir/libverilated.a", "-o", "libcbm.so", "-lpthread"]
         r = subprocess.run(link, cwd=work, capture_output=True, text=True)
         if r.returncode:
@@ -87,7 +96,7 @@ def build_library(design, quiet=True):
             raise DeviceError(f"could not link the Verilator harness: {' / '.join(tail)}")
         os.makedirs(final + ".tmp", exist_ok=True)
         shutil.copy(os.path.join(work, "libcbm.so"), os.path.join(final + ".tmp", "libcbm.so"))
-        shutil.copy(os.path.join(work, "cbm_machine.v"), os.path.join(final + ".tmp", "cbm_machine.v"))
+        shutil.copy(os.path.join(work, f"{top}.v"), os.path.join(final + ".tmp", f"{top}.v"))
         try:
             os.rename(final + ".tmp", final)
         except OSError:                     # another process finished the same build first

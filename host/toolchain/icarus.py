@@ -14,6 +14,7 @@ import tempfile
 from importlib import resources
 
 from machine.errors import CbmError
+from machine.files import write_atomic
 from host.device.protocol import Protocol
 from hdl.protocol import (OP_LOAD_GENOTYPE, OP_GROW, OP_READ_PHENOTYPE, OP_SIGNAL, OP_READ_OUTPUTS, STABLE_BIT)
 from machine import Design
@@ -62,14 +63,10 @@ def write_streams(case, folder, lanes=1):
     from hdl.verilog import convert
     os.makedirs(folder, exist_ok=True)
     cmd, rsp = case_streams(case, lanes)
-    with open(os.path.join(folder, "cmd.hex"), "w") as f:
-        f.write("".join(f"{w:08x}\n" for w in cmd))
-    with open(os.path.join(folder, "expect.hex"), "w") as f:
-        f.write("".join(f"{w:09x}\n" for w in rsp))
-    with open(os.path.join(folder, "cbm_machine.v"), "w") as f:
-        f.write(convert(Design(case.config, lanes)))
-    with open(os.path.join(folder, "replay_tb.v"), "w") as f:
-        f.write(testbench_source())
+    write_atomic(os.path.join(folder, "cmd.hex"), "".join(f"{w:08x}\n" for w in cmd))
+    write_atomic(os.path.join(folder, "expect.hex"), "".join(f"{w:09x}\n" for w in rsp))
+    write_atomic(os.path.join(folder, "cbm_machine.v"), convert(Design(case.config, lanes)))
+    write_atomic(os.path.join(folder, "replay_tb.v"), testbench_source())
     return len(cmd), len(rsp)
 
 

@@ -15,7 +15,8 @@ from machine.errors import ConfigError
 from emulator.local_rule import growth_update, signal_update
 from machine.phenotype import pack_words, unpack_words, word_bits
 from machine.presets import get_preset
-from hdl.cell import Cell, NEIGHBOUR_LAYOUT, state_layout
+from hdl.cell import Cell, MAX_STAGES, NEIGHBOUR_LAYOUT, state_layout
+from machine.timing import RULE_STAGES
 
 CUSTOM = get_preset("cho-song").replace(
     name="custom", wrap_x=True, growth_schedule=((True, False), (False, True), (True, True)),
@@ -92,8 +93,10 @@ def _pack_inputs(preset, cell, c, i):
     return v
 
 
-def run_cell(preset, c, drive_bits):
-    cell = Cell(preset, drive_bits)
+def run_cell(preset, c, drive_bits, stages=0, gaps=None):
+    """Every case through a ``stages``-stage cell; ``gaps``: a random generator that puts
+    cycles without a valid input (random data) between the cases."""
+    cell = Cell(preset, drive_bits, stages)
     assert NEIGHBOUR_LAYOUT.size == 13
     inputs = Cat(cell.own.as_value(), cell.sign, cell.nbr.as_value(), cell.tick_a, cell.tick_d,
                  cell.drive, cell.signal)
@@ -103,15 +106,39 @@ def run_cell(preset, c, drive_bits):
     n = len(c["type"])
     values = [_pack_inputs(preset, cell, c, i) for i in range(n)]
     got = []
+    bad_flags = []
 
-    async def tb(ctx):
-        for v in values:
-            ctx.set(inputs, v)
-            got.append(ctx.get(outputs))
+    if stages == 0 and gaps is None:
+        async def tb(ctx):
+            ctx.set(cell.valid, 1)
+            for v in values:
+                ctx.set(inputs, v)
+                got.append(ctx.get(outputs))
+    else:
+        async def tb(ctx):
+            stream = []
+            for v in values:
+                while gaps is not None and gaps.random() < 0.3:
+                    stream.append((0, int(gaps.integers(0, 1 << 62)) | values[0]))
+                stream.append((1, v))
+            stream += [(0, 0)] * (stages + 1)
+            for valid, v in stream:
+                ctx.set(cell.valid, valid)
+                ctx.set(inputs, v)
+                out_valid, out, changed = ctx.get(cell.out_valid), ctx.get(outputs), ctx.get(cell.changed)
+                if out_valid:
+                    got.append(out)
+                elif changed:
+                    bad_flags.append(len(got))
+                await ctx.tick()
 
     sim = Simulator(cell)
+    if stages > 0:
+        sim.add_clock(1e-6)
     sim.add_testbench(tb)
     sim.run()
+    assert not bad_flags, f"changed raised without out_valid after {bad_flags[:3]} results"
+    assert len(got) == n
     mask = (1 << wb) - 1
     g = np.array([[o & mask, (o >> wb) & mask, (o >> 2 * wb) & mask, (o >> 3 * wb) & 1]
                   for o in got], np.int64)
@@ -122,17 +149,22 @@ def describe(preset, c, i):
     return {k: (v[i].tolist() if hasattr(v[i], "tolist") else v[i]) for k, v in c.items()}
 
 
-@pytest.mark.parametrize("preset,drive_bits,n", [
-    ("cho-song", 4, 10_000),
-    ("codi-1bit", 4, 10_000),
-    (CUSTOM, 7, 4_000),
+@pytest.mark.parametrize("preset,drive_bits,n,stages", [
+    ("cho-song", 4, 10_000, 0),
+    ("codi-1bit", 4, 10_000, 0),
+    (CUSTOM, 7, 4_000, 0),
+    ("cho-song", 4, 3_000, RULE_STAGES),
+    ("codi-1bit", 4, 3_000, RULE_STAGES),
+    (CUSTOM, 7, 2_000, 1),
+    ("codi-1bit", 5, 2_000, 3),
 ])
-def test_cell_matches_local_rule(preset, drive_bits, n):
+def test_cell_matches_local_rule(preset, drive_bits, n, stages):
     p = get_preset(preset)
-    rng = np.random.default_rng({"cho-song": 11, "codi-1bit": 13, "custom": 17}[p.name])
+    rng = np.random.default_rng({"cho-song": 11, "codi-1bit": 13, "custom": 17}[p.name] + stages)
     c = random_cases(p, n, rng, (1 << drive_bits) - 1)
     want_grow, want_sig, want_changed = expected(p, c)
-    got_grow, got_sig, got_next, got_changed = run_cell(p, c, drive_bits)
+    gaps = np.random.default_rng(stages) if stages > 0 else None
+    got_grow, got_sig, got_next, got_changed = run_cell(p, c, drive_bits, stages, gaps)
     # every type and gate was exercised
     assert {(t, g) for t, g in zip(c["type"], c["gate"])} == {(t, g) for t in range(4) for g in range(6)}
     for name, got, want in (("grow_next", got_grow, want_grow), ("signal_next", got_sig, want_sig),
@@ -163,6 +195,9 @@ def test_state_layout_is_the_emulator_word():
     (dict(preset=3), "preset must be a name"),
     (dict(drive_bits=0), "drive_bits must be an integer in 1..7, not 0"),
     (dict(drive_bits=8), "drive_bits must be an integer in 1..7, not 8"),
+    (dict(stages=-1), "stages must be an integer in 0..3, not -1"),
+    (dict(stages=4), "stages must be an integer in 0..3, not 4"),
+    (dict(stages=2.0), "stages must be an integer in 0..3, not 2.0"),
 ])
 def test_cell_refuses_bad_parameters(kw, msg):
     with pytest.raises(ConfigError, match=msg):
@@ -170,8 +205,9 @@ def test_cell_refuses_bad_parameters(kw, msg):
 
 
 def test_cell_parameters_are_read_only():
-    c = Cell("codi-1bit", 3)
+    c = Cell("codi-1bit", 3, 2)
     Fragment.get(c, None)
     assert c.preset.name == "codi-1bit" and c.drive_bits == 3
+    assert (c.stages, c.latency, MAX_STAGES) == (2, 2, 3)
     with pytest.raises(AttributeError):
         c.preset = get_preset("cho-song")

@@ -14,31 +14,7 @@ from host.device.protocol import GrowResult, Protocol
 from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design, machine_config, random_chromosomes
 
-
-async def slow_transaction(ctx, mach, request, rng, p_valid=0.5, p_ready=0.4):
-    """Send a request with random gaps and random back-pressure; returns the packet."""
-    words = list(request.words)
-    i = 0
-    packet = []
-    offering = False
-    while True:
-        if not offering and i < len(words) and rng.random() < p_valid:
-            ctx.set(mach.cmd.payload, words[i])
-            ctx.set(mach.cmd.valid, 1)
-            offering = True
-        ready = int(rng.random() < p_ready)
-        ctx.set(mach.rsp.ready, ready)
-        _, _, c_ready, r_valid, r_payload = await ctx.tick().sample(
-            mach.cmd.ready, mach.rsp.valid, mach.rsp.payload.as_value())
-        if offering and c_ready:
-            i += 1
-            offering = False
-            ctx.set(mach.cmd.valid, 0)
-        if r_valid and ready:
-            packet.append(r_payload & 0xFFFFFFFF)
-            if r_payload >> 32:
-                ctx.set(mach.rsp.ready, 0)
-                return request.decode(packet)
+from gateware_check import slow_transaction
 
 
 def test_a_pausing_host_gets_the_same_answers():

@@ -170,3 +170,16 @@ def test_machine_random_slow(block):
                       n_channels=int(rng.integers(0, 4)), **extra)
     chroms = np.concatenate([chromosomes_for(cfg, 1, rng, dense=bool(i % 2)) for i in range(40)])
     check_machine(cfg, lanes, chroms, rng, bursts=4, steps=(0, 6), readback=block % 5 == 0)
+
+
+@pytest.mark.parametrize("read_stages,rule_stages", [(1, 1), (3, 3), (2, 0)])
+def test_the_pipeline_depth_is_two_parameters(monkeypatch, read_stages, rule_stages):
+    """Changing machine.timing's READ_STAGES or RULE_STAGES changes the gateware and the
+    timing model together: the machine still matches the golden model, cycle for cycle."""
+    from machine import timing
+    monkeypatch.setattr(timing, "READ_STAGES", read_stages)
+    monkeypatch.setattr(timing, "RULE_STAGES", rule_stages)
+    rng = np.random.default_rng(40 + 4 * read_stages + rule_stages)
+    cfg = make_config((4, 3, 2), "codi-1bit", rng)
+    assert Design(cfg, 2).timing.pass_period == 12 + 6 + read_stages + rule_stages + 3
+    check_machine(cfg, 2, chromosomes_for(cfg, 1, rng, dense=True), rng, bursts=4, steps=(1, 3))

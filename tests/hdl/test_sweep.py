@@ -17,6 +17,7 @@ from emulator.local_rule import reference_grow, reference_signal_step
 from hdl.machine import Machine
 from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design
+from machine.timing import PIPELINE_STAGES
 
 GEOMETRIES = [
     ((4, 3, 2), "cho-song", 1),
@@ -121,5 +122,5 @@ def test_pass_period_between_passes():
 
     simulate(mach, tb)
     tm = mach.timing
-    assert tm.pass_period == 8 + 4 + 5
+    assert tm.pass_period == 8 + 4 + PIPELINE_STAGES + 1
     assert seen == {1: 1 + tm.pass_period, 2: 1 + 2 * tm.pass_period, 5: 1 + 5 * tm.pass_period}

@@ -43,3 +43,13 @@ def test_verilog_module_name():
 def test_summarize_reports_bad_verilog():
     with pytest.raises(RuntimeError, match="yosys could not read the Verilog"):
         summarize("module broken(; endmodule")
+
+
+def test_serial_top_verilog():
+    from hdl.verilog import SERIAL_PORTS, convert_serial
+    text = convert_serial(Design(machine_config("4x2x2"), 2), 8)
+    assert re.search(r"^module cbm_serial\(", text, re.M)
+    s = summarize(text, top="cbm_serial")
+    assert s["ports"] == SERIAL_PORTS and s["undefined"] == []
+    with pytest.raises(ConfigError, match=r"divisor \(clock cycles per UART bit\) must be an integer"):
+        convert_serial(Design(machine_config("4x2x2"), 2), 2)

@@ -97,7 +97,9 @@ def test_window_presents_the_six_neighbours(size, lanes, wrap):
         ctx.set(win.start, 0)
         for j in range(W + R):
             ctx.set(win.i.as_value(), words[j] if j < W else 0)
-            ctx.set(win.valid, int(j >= R))
+            ctx.set(win.i_valid, int(j < W))
+            if ctx.get(win.valid) != int(R <= j < W + R):
+                errors.append(f"cycle {j}: centre valid {ctx.get(win.valid)}")
             if j >= R:
                 w = j - R
                 nbr = ctx.get(win.nbr.as_value())

@@ -8,7 +8,9 @@ import pytest
 
 from machine import MachineConfig
 from machine.errors import ConfigError
-from machine.timing import INFO_WORDS, PIPELINE_STAGES, STATUS_WORDS, Timing
+from machine import timing as timing_module
+from machine.timing import (INFO_WORDS, PIPELINE_STAGES, READ_STAGES, RULE_STAGES, STATUS_WORDS,
+                            Timing)
 from machine import Design
 
 
@@ -21,9 +23,18 @@ def cfg(size="8x8x8", n_in=4, n_ch=2, **kw):
 def test_pass_cycles_8x8x8_four_lanes():
     t = Timing(Design(cfg(), 4))
     assert (t.words, t.window_delay) == (128, 16)
-    assert PIPELINE_STAGES == 4
-    assert t.pass_cycles == 128 + 16 + 4
-    assert t.pass_period == 149
+    assert (READ_STAGES, RULE_STAGES) == (2, 2)
+    assert PIPELINE_STAGES == READ_STAGES + 1 + RULE_STAGES + 1 == 6
+    assert (t.read_stages, t.rule_stages, t.pipeline_stages) == (2, 2, 6)
+    assert t.pass_cycles == 128 + 16 + 6
+    assert t.pass_period == 151
+
+
+def test_one_more_rule_stage_is_one_more_cycle_per_pass(monkeypatch):
+    t = Timing(Design(cfg(), 4))
+    before = t.pass_period
+    monkeypatch.setattr(timing_module, "RULE_STAGES", RULE_STAGES + 1)
+    assert t.rule_stages == RULE_STAGES + 1 and t.pass_period == before + 1
 
 
 @pytest.mark.parametrize("size,lanes,W,R", [
@@ -32,17 +43,17 @@ def test_pass_cycles_8x8x8_four_lanes():
 ])
 def test_words_and_window_delay(size, lanes, W, R):
     t = Timing(Design(cfg(size, 1, 1), lanes))
-    assert (t.words, t.window_delay, t.pass_period) == (W, R, W + R + 5)
+    assert (t.words, t.window_delay, t.pass_period) == (W, R, W + R + 7)
 
 
 def test_command_cycles():
     t = Timing(Design(cfg("6x4x5", n_in=7, n_ch=3), 2))
-    p = t.pass_period                                       # 60 + 12 + 5
-    assert p == 77
+    p = t.pass_period                                       # 60 + 12 + 7
+    assert p == 79
     assert t.info() == INFO_WORDS + 2 == 10
-    assert t.status() == STATUS_WORDS + 2 == 5
+    assert t.status() == STATUS_WORDS + 2 == 9
     assert t.load_genotype() == t.write_phenotype() == 121
-    assert t.read_phenotype() == 123
+    assert t.read_phenotype() == 124
     assert t.grow(1) == p + 1
     assert t.grow(13) == 13 * p + 1
     assert t.signal(0) == 7 + 2
@@ -51,13 +62,13 @@ def test_command_cycles():
     assert t.read_outputs() == 3 + 2
     assert t.unknown() == 2
     assert t.command("signal", steps=4) == t.signal(4)
-    assert t.cell_updates_per_cycle() == pytest.approx(120 / 77)
+    assert t.cell_updates_per_cycle() == pytest.approx(120 / 79)
 
 
 def test_more_lanes_fewer_cycles():
     c = cfg("8x8x8")
     periods = [Timing(Design(c, L)).pass_period for L in (1, 2, 4, 8)]
-    assert periods == [512 + 64 + 5, 256 + 32 + 5, 128 + 16 + 5, 64 + 8 + 5]
+    assert periods == [512 + 64 + 7, 256 + 32 + 7, 128 + 16 + 7, 64 + 8 + 7]
 
 
 @pytest.mark.parametrize("lanes,msg", [

@@ -101,6 +101,7 @@ def check_machine(cfg, lanes, chromosomes, rng, bursts=10, steps=(1, 5), readbac
             g = grow(cfg, segs)
             ticks, stable = int(g.ticks[0]), bool(g.stable[0])
             r = await drv.grow(ctx)
+            grow_r = r
             _expect((r.result.ticks, r.result.stable) == (ticks, stable),
                     f"{tag}: GROW gave {r.result}, model ticks={ticks} stable={stable}")
             _expect(r.cycles == timing.grow(ticks),
@@ -116,6 +117,11 @@ def check_machine(cfg, lanes, chromosomes, rng, bursts=10, steps=(1, 5), readbac
             _expect(r.result.cycles == r.accepted, f"{tag}: STATUS cycle counter "
                     f"{r.result.cycles}, accepted in cycle {r.accepted}")
             _expect(r.cycles == timing.status(), f"{tag}: STATUS took {r.cycles} cycles")
+            # the cycle counter latched when GROW was accepted and when its done rose
+            _expect((r.result.last_accepted, r.result.last_done, r.result.last_waits)
+                    == (grow_r.accepted, grow_r.done, 0),
+                    f"{tag}: STATUS reports GROW at {r.result.last_accepted}..{r.result.last_done}, "
+                    f"seen {grow_r.accepted}..{grow_r.done}")
 
             if readback:
                 r = await drv.read_phenotype(ctx)
@@ -173,3 +179,29 @@ def chromosomes_for(cfg, n, rng, dense=False):
         kw = dict(seed_probability=min(1.0, cfg.preset.seed_probability * 3 + 0.1),
                   growth_bit_probability=0.3)
     return random_chromosomes(cfg, n, rng, **kw)
+
+
+async def slow_transaction(ctx, mach, request, rng, p_valid=0.5, p_ready=0.4):
+    """Send a request with random gaps and random back-pressure; returns the packet."""
+    words = list(request.words)
+    i = 0
+    packet = []
+    offering = False
+    while True:
+        if not offering and i < len(words) and rng.random() < p_valid:
+            ctx.set(mach.cmd.payload, words[i])
+            ctx.set(mach.cmd.valid, 1)
+            offering = True
+        ready = int(rng.random() < p_ready)
+        ctx.set(mach.rsp.ready, ready)
+        _, _, c_ready, r_valid, r_payload = await ctx.tick().sample(
+            mach.cmd.ready, mach.rsp.valid, mach.rsp.payload.as_value())
+        if offering and c_ready:
+            i += 1
+            offering = False
+            ctx.set(mach.cmd.valid, 0)
+        if r_valid and ready:
+            packet.append(r_payload & 0xFFFFFFFF)
+            if r_payload >> 32:
+                ctx.set(mach.rsp.ready, 0)
+                return request.decode(packet)

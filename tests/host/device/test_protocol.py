@@ -39,8 +39,10 @@ def test_decoding(p):
     assert p.grow().decode([0x20000000 | 256]) == GrowResult(256, False)
     out = p.read_outputs().decode([5, 0xFFFFFFFD, 0x22000000])
     assert out.tolist() == [5, -3] and out.dtype == np.int64
-    st = p.status().decode([7 | 1 << 16 | 1 << 17, 0x89ABCDEF, 0x1234, 0x02000000])
-    assert st == Status(ticks=7, stable=True, grown=True, cycles=0x123489ABCDEF)
+    st = p.status().decode([7 | 1 << 16 | 1 << 17, 0x89ABCDEF, 0x1234, 0x11111111, 0x22222222,
+                            0x00040003, 5, 0x02000000])
+    assert st == Status(ticks=7, stable=True, grown=True, cycles=0x123489ABCDEF,
+                        last_accepted=0x000311111111, last_done=0x000422222222, last_waits=5)
     ph = p.read_phenotype().decode(list(range(16)) + [0x12000000])
     assert ph.dtype == np.uint16 and ph.tolist() == list(range(16))
 

@@ -1,0 +1,144 @@
+"""Mutation check of the gateware tests: plant typical gateware bugs one at a time and see
+whether the default hdl tests catch each.
+
+    python bench/mutations.py                  # every mutant against tests/hdl (default run)
+    python bench/mutations.py --list           # the mutants
+    python bench/mutations.py --only 3,7       # some of them
+
+The working tree's tracked and untracked (not ignored) files are copied into a temporary
+folder once; each mutant edits one file there (a fixed text replaced, which must be found
+exactly once), runs ``python -m pytest -x -q tests/hdl`` (the default selection, without
+``-m slow``) in that copy, and restores the file.  A mutant is *caught* when the tests fail.
+The working tree itself is never touched, so this can run beside other work.  The last line
+is a JSON object: ``{"mutants": n, "caught": k, "missed": [names]}``.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+
+#: (name, file, text, replacement, what the bug is)
+MUTANTS = [
+    ("tap-off-by-one", "hdl/window.py", 'taps["n"] = R - P\n', 'taps["n"] = R - P + 1\n',
+     "the +y neighbour taken one word late (off-by-one tap)"),
+    ("dropped-x-wrap", "hdl/window.py", '"ew" if self._wrap[0] else None, 0)',
+     'None, 0)', "+x across the x wrap dropped (blank instead of x = 0)"),
+    ("dropped-y-wrap", "hdl/window.py", 'n_ = pick(~y_last, "n" if Y > 1 else None, l, "nw" if wy else None, l)',
+     'n_ = pick(~y_last, "n" if Y > 1 else None, l, None, l)', "+y across the y wrap dropped"),
+    ("wrong-lane-neighbour", "hdl/window.py", 'e = tap_nbr("c", l + 1)', 'e = tap_nbr("c", l)',
+     "+x inside a word taken from the cell itself, not the next lane"),
+    ("threshold-flipped", "hdl/cell.py", "    return raw >= bound\n", "    return raw > bound\n",
+     "a comparison off by one (fire at acc > threshold + 1, keep at acc > reset_below)"),
+    ("changed-not-gated", "hdl/cell.py", "self.changed.eq(valid & g_changed)",
+     "self.changed.eq(g_changed)", "the growth-change flag not gated by valid"),
+    ("dual-axon-dropped", "hdl/cell.py", "                n_axon_e = n_axon_e | (n.gate == (e ^ 1))\n",
+     "                pass\n", "cho-song's second axon direction ignored in what a neighbour sends"),
+    ("strobe-early", "hdl/sweep.py", 'delay(m, Cat(win_addr, win_last, self.io_masks), lanes[0].latency, "cell_tag")',
+     'delay(m, Cat(win_addr, win_last, self.io_masks), lanes[0].latency - 1, "cell_tag")',
+     "address, last flag (done) and masks a cycle ahead of the data"),
+    ("last-word-change-lost", "hdl/sweep.py", "m.d.comb += ctl.changed.eq(changed_acc | wb_changed)",
+     "m.d.comb += ctl.changed.eq(changed_acc)", "the pass's last word's growth change not counted"),
+    ("lattice-lane-offset", "hdl/sweep.py", "(fe_xm == ((-l) % sx))", "(fe_xm == (l % sx))",
+     "the seed lattice of lanes > 0 mirrored"),
+    ("mod6-table-entry", "hdl/sweep.py", "init=[g % 6 for g in range(64)]",
+     "init=[g % 6 if g != 63 else 0 for g in range(64)]", "one entry of the G mod 6 table wrong"),
+    ("drive-not-gated", "hdl/io.py", "self.io_drive[l].eq(Mux(match, drv_rd.data[l * db:(l + 1) * db], 0))",
+     "self.io_drive[l].eq(drv_rd.data[l * db:(l + 1) * db])", "drives applied to every word, not only the matched one"),
+    ("channel-one-lane", "hdl/io.py", "for l in used)", "for l in used[:1])",
+     "a channel sum takes only its first lane"),
+    ("tick-limit-off-by-one", "hdl/controller.py", "g_at_limit.eq(g_tick == cfg.max_growth_ticks - 1)",
+     "g_at_limit.eq(g_tick == cfg.max_growth_ticks)", "growth runs one tick past max_growth_ticks"),
+    ("waits-inverted", "hdl/controller.py",
+     "m.d.comb += wait_now.eq(~can_emit)\n                with m.If(can_emit):\n                    # rd_row",
+     "m.d.comb += wait_now.eq(can_emit)\n                with m.If(can_emit):\n                    # rd_row",
+     "STATUS's host-wait count counts the wrong cycles of READ_PHENOTYPE"),
+    ("crc-not-checked", "hdl/link.py", "crc_ok.eq(Cat(byte, crc_hi) == rx_crc)", "crc_ok.eq(1)",
+     "the link hands frames with a bad CRC to the machine"),
+    ("repeat-run-again", "hdl/link.py", "with m.Elif(r_seq == (exp_seq - 1)[:8]):",
+     "with m.Elif(Const(0)):", "a repeated command frame is refused instead of acknowledged"),
+    ("delay-line-short", "hdl/window.py", "self._mem = Memory(shape=width, depth=depth - 2, init=[])",
+     "self._mem = Memory(shape=width, depth=depth - 3, init=[])", "a delay line one cycle short"),
+]
+
+
+def _files():
+    out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                         cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    return [f for f in out.split("\0") if f and os.path.isfile(os.path.join(ROOT, f))]
+
+
+def run(selected, tests, timeout):
+    tmp = tempfile.mkdtemp(prefix="cbm-mutants-")
+    try:
+        for f in _files():
+            dst = os.path.join(tmp, f)
+            os.makedirs(os.path.dirname(dst), exist_ok=True)
+            shutil.copy2(os.path.join(ROOT, f), dst)
+        env = dict(os.environ, PYTHONPATH=tmp + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        results = []
+        for n, (name, path, old, new, what) in selected:
+            full = os.path.join(tmp, path)
+            original = open(full).read()
+            if original.count(old) != 1:
+                results.append((n, name, "stale", 0.0, f"text found {original.count(old)} times"))
+                print(f"{n:>2} {name:<24} STALE (the text to replace is not found once)")
+                continue
+            with open(full, "w") as f:
+                f.write(original.replace(old, new))
+            t0 = time.monotonic()
+            try:
+                r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p",
+                                    "no:cacheprovider", *tests], cwd=tmp, env=env,
+                                   capture_output=True, text=True, timeout=timeout)
+                caught = r.returncode != 0
+                lines = [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED")
+                         or ln.startswith("ERROR")]
+                by = lines[0].split(" ", 1)[1].split(" - ")[0] if lines else ""
+            except subprocess.TimeoutExpired:
+                caught, by = True, f"timeout after {timeout} s"
+            finally:
+                with open(full, "w") as f:
+                    f.write(original)
+            dt = time.monotonic() - t0
+            results.append((n, name, "caught" if caught else "MISSED", dt, by))
+            print(f"{n:>2} {name:<24} {'caught' if caught else 'MISSED':<7} {dt:6.0f} s  {what}"
+                  + (f"  [{by}]" if by else ""))
+            sys.stdout.flush()
+        return results
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--list", action="store_true", help="list the mutants and exit")
+    ap.add_argument("--only", default=None, help="comma-separated mutant numbers")
+    ap.add_argument("--tests", default="tests/hdl", help="pytest arguments (default tests/hdl)")
+    ap.add_argument("--timeout", type=float, default=900, help="seconds per mutant")
+    args = ap.parse_args(argv)
+    numbered = list(enumerate(MUTANTS, 1))
+    if args.list:
+        for n, (name, path, _, _, what) in numbered:
+            print(f"{n:>2} {name:<24} {path:<18} {what}")
+        return 0
+    if args.only:
+        keep = {int(v) for v in args.only.split(",")}
+        numbered = [(n, m) for n, m in numbered if n in keep]
+    print(f"{len(numbered)} mutants, each against: pytest -x -q {args.tests}")
+    results = run(numbered, args.tests.split(), args.timeout)
+    caught = [r for r in results if r[2] == "caught"]
+    missed = [r[1] for r in results if r[2] != "caught"]
+    print(f"caught {len(caught)} of {len(results)}" + (f"; missed: {', '.join(missed)}" if missed else ""))
+    print(json.dumps({"mutants": len(results), "caught": len(caught), "missed": missed}))
+    return 0 if not missed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

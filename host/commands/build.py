@@ -1,0 +1,68 @@
+"""Build the serial machine's bitstream for a board (amaranth-boards, yowasp tools).
+
+    cbm build --board ulx3s-85f|ulx3s-45f|ulx3s-25f|ulx3s-12f|icebreaker|ice40-hx8k-b-evn
+              [--size 8x8x8] [--preset cho-song] [--lanes L] [--freq MHZ] [--baud 115200]
+              [--io face|robot] --out DIR
+
+The machine (``--size``, ``--preset``, ``--lanes`` and the I/O layout options of ``cbm
+synth``) behind its CRC-framed serial link and a UART on the board's UART pins, clocked by a
+PLL from the board's oscillator at ``--freq`` MHz (default: the board's), a reset
+synchroniser, ``busy`` on the first LED (``host.toolchain.board``).  DIR receives the
+bitstream (``cbm_board.bit`` or ``cbm_board.bin``), the logs, nextpnr's ``report.json`` and
+``build.json``.  Run it with ``--device serial:PORT@BAUD``.  Not tried on hardware here.
+"""
+
+import os
+
+from machine import Design
+from machine.errors import ConfigError
+from host.commands.options import add_machine_options, config_from_args, parse_lanes
+
+
+def configure(p):
+    from host.toolchain.board import BOARDS
+    p.add_argument("--board", required=True, help=f"the board: {', '.join(BOARDS)}")
+    add_machine_options(p)
+    p.add_argument("--io", default="face", choices=("face", "robot"),
+                   help="I/O layout: face (default, or --input/--channel) or robot (the "
+                        "controller interface's squares)")
+    p.add_argument("--freq", default=None, help="clock in MHz (default: the board's default)")
+    p.add_argument("--baud", default="115200", help="UART baud rate (default 115200)")
+    p.add_argument("--seed", default="1", help="nextpnr placement seed (default 1)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the bitstream and reports")
+
+
+def _num(text, name, kind):
+    try:
+        return kind(str(text).strip())
+    except ValueError:
+        raise ConfigError(f"{name} must be {'an integer' if kind is int else 'a number'}, "
+                          f"not {text!r}") from None
+
+
+def main(args):
+    from host.toolchain.board import build_board, find_board
+
+    board = find_board(args.board)
+    cfg = config_from_args(args, args.size)
+    if args.io == "robot":
+        from host.robot.interface import BrainInterface, InterfaceParams
+        cfg = BrainInterface(InterfaceParams(size=cfg.size, preset=cfg.preset.name,
+                                             max_growth_ticks=cfg.max_growth_ticks,
+                                             neuron_activity="fired")).config   # what the gateware counts
+    design = Design(cfg, parse_lanes(args.lanes))
+    freq = None if args.freq is None else _num(args.freq, "freq", float)
+    baud = _num(args.baud, "baud", int)
+    seed = _num(args.seed, "seed", int)
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise ConfigError(f"--out {args.out} is not a folder")
+    r = build_board(board.name, design, args.out, freq, baud, seed)
+    X, Y, Z = cfg.size
+    print(f"{board.title}: {X}x{Y}x{Z} {cfg.preset.name}, {design.lanes} lane"
+          f"{'s' if design.lanes > 1 else ''}, clock {r.freq_mhz:g} MHz (Fmax {r.fmax_mhz:.1f} MHz"
+          f"{'' if r.timing_met else ', TIMING NOT MET'}), UART {r.baud} baud "
+          f"({r.divisor} cycles per bit), {r.seconds:.0f} s")
+    print(f"bitstream: {r.bitstream}")
+    print(f"load it with: {board.loader}; then use --device serial:PORT@{r.baud} "
+          f"(not tried on hardware here)")
+    return 0

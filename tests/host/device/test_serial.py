@@ -1,0 +1,130 @@
+"""The serial device: the link's frames and CRC, and the Verilated serial top (machine, link,
+UART) driven through pyserial's ``socket://`` over a loopback TCP bridge: the protocol
+scenario and a short robot episode bit-identical to the emulator, cycle-checked, also with
+bytes dropped and corrupted on purpose in both directions (detected and repaired)."""
+
+import numpy as np
+import pytest
+
+from hdl import serial_format as fmt
+from host.device import DeviceBackend, DeviceError, open_device
+from host.device.registry import check_device
+from host.device.serial import parse_serial_spec
+from host.device.verilator_serial import ByteFaults, VerilatedSerial
+from host.robot.episode import EpisodeParams, evaluate
+from host.robot.interface import BrainInterface, InterfaceParams
+from machine import Design, random_chromosomes
+from protocol_checks import check_device_against_golden
+
+
+# ---------------------------------------------------------------------------- the format
+
+def test_crc16_is_ccitt_false():
+    assert fmt.crc16(b"123456789") == 0x29B1
+    assert fmt.crc16(b"") == 0xFFFF
+
+
+def test_frames_round_trip_and_damage_is_seen():
+    words = [0x12345678, 0, 0xFFFFFFFF]
+    frame = fmt.encode_frame(fmt.DEVICE_SYNC, fmt.DATA_LAST, 7, words)
+    assert len(frame) == 4 + 12 + 2 and frame[:4] == bytes([0xA5, 0x11, 7, 3])
+    dec = fmt.FrameDecoder(fmt.DEVICE_SYNC)
+    assert dec.feed(b"\x00\x13" + frame[:5]) == []                 # garbage, then half a frame
+    assert dec.feed(frame[5:]) == [(fmt.DATA_LAST, 7, words, True)]
+    assert dec.skipped == 2
+    for i in range(1, len(frame)):
+        bad = bytearray(frame)
+        bad[i] ^= 0x10
+        got = fmt.FrameDecoder(fmt.DEVICE_SYNC).feed(bytes(bad) + frame)
+        # the damaged frame is never taken for a good one (a bad length may also swallow
+        # the good frame behind it: the host's timeout repairs that)
+        assert all(f == (fmt.DATA_LAST, 7, words, True) or not f[3] for f in got), i
+        assert sum(f[3] for f in got) <= 1
+
+
+def test_serial_spec():
+    assert parse_serial_spec("serial:/dev/ttyUSB1@3000000") == ("/dev/ttyUSB1", 3000000)
+    assert parse_serial_spec("serial:socket://127.0.0.1:4000") == ("socket://127.0.0.1:4000", 115200)
+    assert check_device("serial:COM3@9600") == "serial:COM3@9600"
+    with pytest.raises(DeviceError, match="the baud rate after '@' must be a positive integer"):
+        check_device("serial:/dev/ttyUSB0@fast")
+    with pytest.raises(DeviceError, match="names no port"):
+        parse_serial_spec("serial:")
+
+
+def test_a_port_with_no_machine_is_one_clear_error(small_config):
+    with pytest.raises(DeviceError, match=r"cannot open serial port 'socket://127.0.0.1:1'"):
+        open_device("serial:socket://127.0.0.1:1", Design(small_config, 2), 1)
+
+
+def test_one_port_per_module(small_config):
+    with pytest.raises(DeviceError, match=r"the serial device has 1 machine\(s\) .*this run needs 2"):
+        open_device("serial:loop://", Design(small_config, 2), 2)
+
+
+# ---------------------------------------------------------------------------- the Verilated top
+
+@pytest.fixture(scope="module")
+def small_design(small_config):
+    return Design(small_config, 2)
+
+
+def test_serial_machine_matches_the_golden_model(small_design, small_config, small_population):
+    with VerilatedSerial(small_design, divisor=8) as bridge:
+        dev = open_device("serial:" + bridge.url, small_design, 1, timeout=0.5)
+        try:
+            check_device_against_golden(dev, small_config, small_population[:1], bursts=6)
+        finally:
+            dev.close()
+        assert bridge.bad_frames == 0
+    assert dev.stats["cmd_naks"] == dev.stats["rsp_bad"] == 0
+
+
+def test_damaged_bytes_are_detected_and_repaired(small_design, small_config, small_population):
+    faults = ByteFaults(drop_to_device={300, 1000}, flip_to_device={150, 700, 1500},
+                        drop_to_host={200, 900}, flip_to_host={100, 600, 1300})
+    with VerilatedSerial(small_design, divisor=8, faults=faults) as bridge:
+        dev = open_device("serial:" + bridge.url, small_design, 1, timeout=0.2)
+        try:
+            check_device_against_golden(dev, small_config, small_population[:1], bursts=6)
+        finally:
+            dev.close()
+        refused = bridge.bad_frames
+    assert len(faults.done) == 10                          # every planned fault happened
+    s = dev.stats
+    # every damaged host frame was refused by the machine (never run) and sent again;
+    # every damaged machine frame was seen by the host and asked for again
+    assert refused >= 5 and s["cmd_naks"] + s["cmd_timeouts"] >= 5
+    assert s["rsp_bad"] + s["rsp_timeouts"] >= 5
+
+
+def _robot_setup():
+    params = EpisodeParams(interface=InterfaceParams(size=(6, 6, 4), region_sizes=(1, 2, 3),
+                                                     output_size=2, burst_steps=6,
+                                                     neuron_activity="fired"),
+                           max_samples=12)
+    cfg = BrainInterface(params.interface).config
+    segs = random_chromosomes(cfg, 1, np.random.default_rng(0), seed_probability=0.3,
+                              growth_bit_probability=0.4)
+    return params, cfg, segs
+
+
+@pytest.mark.parametrize("faulty", [False, True], ids=["clean", "faults"])
+def test_a_robot_episode_over_the_serial_line_is_the_emulators(faulty):
+    params, cfg, segs = _robot_setup()
+    want = evaluate(segs, "octagon", [5], params, backend=DeviceBackend("emulator"),
+                    trace_robot=0)
+    faults = ByteFaults(flip_to_device={400, 1900}, drop_to_device={1200},
+                        flip_to_host={800}, drop_to_host={1500}) if faulty else None
+    with VerilatedSerial(Design(cfg, 2), divisor=8, faults=faults) as bridge:
+        got = evaluate(segs, "octagon", [5], params, trace_robot=0,
+                       backend=DeviceBackend("serial:" + bridge.url, lanes=2, timeout=0.2))
+    for k in ("fitness", "lap", "crashed", "samples", "final_pose", "growth_ticks",
+              "growth_stable", "neurons"):
+        assert np.array_equal(getattr(got, k), getattr(want, k)), k
+    for k in ("poses", "channel_sums", "motors"):
+        assert np.array_equal(getattr(got.trace, k), getattr(want.trace, k)), k
+    assert np.abs(want.trace.motors).sum() > 0, "the module should drive the motors"
+    assert got.samples[0] > 0
+    if faulty:
+        assert len(faults.done) == 5
