@@ -12,6 +12,8 @@ import itertools
 
 import numpy as np
 
+from machine.phenotype import Phenotype
+
 from .interface import BrainInterface
 
 __all__ = ["COMMANDS", "rhythms", "RhythmBackend", "WallFollowerBackend"]
@@ -38,6 +40,11 @@ def rhythms():
                 for m in sorted({1, n // 2}):
                     out.append((base, other, n, m))
     return out
+
+
+def _blank(n, cells):
+    """What a stand-in reports as its grown modules: blank, no neurons."""
+    return Phenotype(*(np.zeros((n, cells), t) for t in (np.uint8, np.uint8, np.int8, np.int8)))
 
 
 class _Rhythms:
@@ -70,7 +77,7 @@ class RhythmBackend:
 
     def grow(self, config, segments):
         mods = _Rhythms(self.table[:segments.shape[0]])
-        mods.phenotype = None
+        mods.phenotype = _blank(segments.shape[0], config.n_cells)
         return mods
 
 
@@ -82,7 +89,7 @@ class _WallFollower:
         self.iface, self.n, self.k = iface, n, k
         self.ticks, self.stable = np.zeros(n, int), np.ones(n, bool)
         self.neurons = np.zeros(n, int)
-        self.phenotype = None
+        self.phenotype = _blank(n, iface.config.n_cells)
 
     def burst(self, drives, steps):
         _, mid, large = (s * s for s in self.iface.params.region_sizes)     # cells per square

@@ -10,6 +10,7 @@ from machine.errors import ChromosomeError, ConfigError, InputError
 from host.robot.interface import BrainInterface, InterfaceParams
 from host.device import DeviceBackend
 from host.robot.episode import EpisodeParams, evaluate
+from host.robot.open_loop import WallFollowerBackend
 from host.robot.khepera import RobotParams
 from host.robot.world import World, default_world, load_world
 
@@ -49,38 +50,6 @@ class ScriptedBackend:
 
     def grow(self, config, segments):
         return ScriptedModules(self.sums, np.arange(segments.shape[0]), self.log)
-
-
-class WallFollower:
-    """A reflex standing in for a module: it sees only the drives (how many cells of each
-    sensor's region are driven) and keeps a wall on its right, as the paper's robot does."""
-
-    def __init__(self, iface, n, k=0):
-        self.iface, self.n, self.k = iface, n, k
-        self.ticks, self.stable = np.zeros(n, int), np.ones(n, bool)
-        self.phenotype, self.neurons = blank_modules(n), np.zeros(n, int)
-
-    def burst(self, drives, steps):
-        counts = np.stack([(drives[:, self.iface.input_sensor == j] > 0).sum(1) for j in range(4)], 1)
-        level = np.where(counts == 36, 2, np.where(counts == 16, 1, 0))    # 4, 16, 36 cells
-        out = np.zeros((drives.shape[0], 2), np.int64)
-        for i, (_, front_l, front_r, right) in enumerate(level.tolist()):
-            if min(front_l, front_r) < 2:
-                out[i] = (-1, 1)                                # something ahead: spin left
-            elif right == 2:
-                out[i] = (1, 0) if self.k % 3 == 0 else (1, 1)  # wall lost: veer right
-            else:
-                out[i] = (0, 1) if self.k % 2 == 0 else (1, 1)  # wall close: veer left
-        self.k += 1
-        return out
-
-    def select(self, keep):
-        return WallFollower(self.iface, int(np.arange(self.n)[keep].size), self.k)
-
-
-class WallFollowerBackend:
-    def grow(self, config, segments):
-        return WallFollower(BrainInterface(), segments.shape[0])
 
 
 def test_a_wall_follower_seeing_only_the_drives_laps_the_octagon_with_noise():
