@@ -16,7 +16,8 @@ import os
 
 from machine import Design
 from machine.errors import ConfigError
-from host.commands.options import add_machine_options, config_from_args, parse_lanes
+from host.commands.options import (add_machine_options, config_from_args, parse_lanes, parse_number,
+                                   robot_io_config)
 
 
 def configure(p):
@@ -32,13 +33,6 @@ def configure(p):
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the bitstream and reports")
 
 
-def _num(text, name, kind):
-    try:
-        return kind(str(text).strip())
-    except ValueError:
-        raise ConfigError(f"{name} must be {'an integer' if kind is int else 'a number'}, "
-                          f"not {text!r}") from None
-
 
 def main(args):
     from host.toolchain.board import build_board, find_board
@@ -46,14 +40,11 @@ def main(args):
     board = find_board(args.board)
     cfg = config_from_args(args, args.size)
     if args.io == "robot":
-        from host.robot.interface import BrainInterface, InterfaceParams
-        cfg = BrainInterface(InterfaceParams(size=cfg.size, preset=cfg.preset.name,
-                                             max_growth_ticks=cfg.max_growth_ticks,
-                                             neuron_activity="fired")).config   # what the gateware counts
+        cfg = robot_io_config(cfg)
     design = Design(cfg, parse_lanes(args.lanes))
-    freq = None if args.freq is None else _num(args.freq, "freq", float)
-    baud = _num(args.baud, "baud", int)
-    seed = _num(args.seed, "seed", int)
+    freq = None if args.freq is None else parse_number(args.freq, "freq", float)
+    baud = parse_number(args.baud, "baud", int)
+    seed = parse_number(args.seed, "seed", int)
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ConfigError(f"--out {args.out} is not a folder")
     r = build_board(board.name, design, args.out, freq, baud, seed)

@@ -62,3 +62,21 @@ def config_from_args(args, size):
                           max_growth_ticks=_int_option(args.max_growth_ticks, "max_growth_ticks"),
                           drive_max=_int_option(args.drive_max, "drive_max"),
                           input_cells=inputs, channels=channels, channel_names=names)
+
+
+def parse_number(text, name, kind):
+    """``kind(text)`` (``int`` or ``float``), or a ``ConfigError`` naming the option."""
+    try:
+        return kind(str(text).strip())
+    except ValueError:
+        raise ConfigError(f"{name} must be {'an integer' if kind is int else 'a number'}, "
+                          f"not {text!r}") from None
+
+
+def robot_io_config(cfg):
+    """``cfg``'s box, preset and tick limit with the robot's own I/O layout (the controller
+    interface's input squares and output squares), counting neurons as the gateware does."""
+    from host.robot.interface import BrainInterface, InterfaceParams
+    return BrainInterface(InterfaceParams(size=cfg.size, preset=cfg.preset.name,
+                                          max_growth_ticks=cfg.max_growth_ticks,
+                                          neuron_activity="fired")).config

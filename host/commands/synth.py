@@ -20,7 +20,8 @@ import sys
 from machine.errors import ConfigError
 from machine.files import check_output_file, check_output_folder, write_atomic
 from machine.timing import PIPELINE_STAGES, Timing
-from host.commands.options import add_machine_options, config_from_args, parse_lanes
+from host.commands.options import (add_machine_options, config_from_args, parse_lanes, parse_number,
+                                   robot_io_config)
 from machine import Design
 
 
@@ -58,13 +59,6 @@ def _lanes_list(text):
     return out
 
 
-def _number(text, name, kind):
-    try:
-        return kind(str(text).strip())
-    except ValueError:
-        raise ConfigError(f"{name} must be {'an integer' if kind is int else 'a number'}, "
-                          f"not {text!r}") from None
-
 
 def _si(v):
     return f"{v:.2e}".replace("e+0", "e").replace("e+", "e")
@@ -87,17 +81,14 @@ def main(args):
     t, part = synth.find_part(args.target, args.device)
     cfg = config_from_args(args, args.size)
     if getattr(args, "io", "face") == "robot":
-        from host.robot.interface import BrainInterface, InterfaceParams
-        cfg = BrainInterface(InterfaceParams(size=cfg.size, preset=cfg.preset.name,
-                                             max_growth_ticks=cfg.max_growth_ticks,
-                                             neuron_activity="fired")).config   # what the gateware counts
+        cfg = robot_io_config(cfg)
     lanes = _lanes_list(args.lanes)
     for n in lanes:
         Timing(Design(cfg, n))                         # the machine's own refusal of bad lanes
-    freq = _number(args.freq, "freq", float)
+    freq = parse_number(args.freq, "freq", float)
     if not 0 < freq < float("inf"):
         raise ConfigError(f"freq must be a positive number of MHz, not {args.freq!r}")
-    seed = _number(args.seed, "seed", int)
+    seed = parse_number(args.seed, "seed", int)
     if args.json:
         check_output_file(args.json, "--json", error=ConfigError)
     if args.out:
