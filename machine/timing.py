@@ -71,6 +71,7 @@ class Timing:
     def __init__(self, design):
         if not isinstance(design, Design):
             raise ConfigError(f"timing needs a machine.Design, not {type(design).__name__}")
+        self._design = design
         self._config = design.config
         self._lanes = design.lanes
 
@@ -94,8 +95,8 @@ class Timing:
 
     @property
     def words(self):
-        """Memory words: ``W = N / L``."""
-        return self._config.n_cells // self._lanes
+        """Memory words: ``W = N / L`` (the design's)."""
+        return self._design.words
 
     @property
     def window_delay(self):
