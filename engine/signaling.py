@@ -12,6 +12,7 @@ import numpy as np
 
 # --- golden-model names (kept in one block) ---------------------------------------------
 from machine import InputError, Phenotype, check_drives
+from machine.checks import check_int
 # ------------------------------------------------------------------------------------------
 
 from ._kernels import signal_kernel
@@ -22,9 +23,7 @@ BLANK, NEURON, AXON, DENDRITE = 0, 1, 2, 3
 
 
 def _check_steps(steps):
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
-        raise InputError(f"burst steps must be a non-negative integer, not {steps!r}")
-    return int(steps)
+    return check_int(steps, "burst steps", lo=0, error=InputError)
 
 
 def _pair_tables(dual_axon):

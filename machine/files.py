@@ -3,7 +3,7 @@
 ``read_json`` turns every way a file can be unreadable (missing, not UTF-8, not JSON,
 ``NaN``, not the expected kind of value) into one ``FileFormatError`` line naming the file;
 ``read_jsonl`` does the same for JSON-lines files, line by line.  ``read_npz`` reads the
-``.npz`` files ``write_npz`` writes without ever loading a pickle.
+``.npz`` files ``write_npz`` writes, refusing any that holds Python objects.
 
 Every file the toolkit writes goes through ``write_atomic`` (or ``atomic_output`` for a
 tool that wants a file name): a temporary file beside the target, synced, renamed over the

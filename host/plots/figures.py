@@ -66,6 +66,16 @@ def _draw_world(ax, world):
     ax.annotate("O", world.centre, textcoords="offset points", xytext=(5, 5))
 
 
+def _world_axes(ax, world):
+    """The world's extent (with a 2 % margin), equal scales, axes in millimetres."""
+    W, H = world.size
+    ax.set_xlim(-0.02 * W, 1.02 * W)
+    ax.set_ylim(-0.02 * H, 1.02 * H)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+
+
 def plot_trajectory(world, trace, path, lap=False, crashed=False, fitness=None):
     """Write the world, the robot's path, its start, and a crash or lap mark to ``path``."""
     fig, ax = plt.subplots(figsize=(6, 6))
@@ -85,12 +95,7 @@ def plot_trajectory(world, trace, path, lap=False, crashed=False, fitness=None):
     else:
         ax.plot([ex], [ey], "s", color="tab:blue", ms=6, label="end")
     ax.add_patch(Circle((ex, ey), ROBOT_RADIUS_MM, fill=False, color="tab:blue", lw=1))
-    W, H = world.size
-    ax.set_xlim(-0.02 * W, 1.02 * W)
-    ax.set_ylim(-0.02 * H, 1.02 * H)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+    _world_axes(ax, world)
     n = trace.sensors.shape[0]
     title = f"{world.name}: {n} samples"
     if fitness is not None:

@@ -12,7 +12,7 @@ from matplotlib.patches import Circle              # noqa: E402
 
 from host.robot.world import ROBOT_RADIUS_MM  # noqa: E402
 
-from .figures import _draw_world, _save  # noqa: E402
+from .figures import _draw_world, _save, _world_axes  # noqa: E402
 
 __all__ = ["plot_trials"]
 
@@ -38,12 +38,7 @@ def plot_trials(world, trials, path, fitness=None):
             ax.plot([ex], [ey], "*", color="gold", mec="black", ms=14)
         else:
             ax.plot([ex], [ey], "s", color=c, ms=5)
-    W, H = world.size
-    ax.set_xlim(-0.02 * W, 1.02 * W)
-    ax.set_ylim(-0.02 * H, 1.02 * H)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+    _world_axes(ax, world)
     laps = sum(1 for _, lap, _, _ in trials if lap)
     title = f"{world.name}: {len(trials)} trials, {laps} laps"
     if fitness is not None:
