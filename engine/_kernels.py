@@ -77,6 +77,10 @@ def _make_signal_kernel(threshold, reset_below, acc_min, acc_max):
     RESET = reset_below
     AMIN = acc_min
     AMAX = acc_max
+    AMIN = np.int32(AMIN)
+    AMAX = np.int32(AMAX)
+    THR = np.int32(THR)
+    RESET = np.int32(RESET)
 
     @numba.njit(cache=True, nogil=True)
     def signal_burst(bufs, cur, pad, masks, offs, wire_neg, fire_val, cor_i, cor_src, cor_w,
@@ -158,22 +162,17 @@ def _make_signal_kernel(threshold, reset_below, acc_min, acc_max):
                 q = new[b:b + n]
                 for j in range(n):
                     q[j] = (min(max(u[j], -1), 1) ^ wm) - wm
-                # neurons: gather u, integrate and fire (vectorised), scatter
+                # neurons: integrate and fire, one pass over the block's compact list
                 n0 = nptr[blk]
-                nn = nptr[blk + 1] - n0
-                for k in range(nn):
-                    ug[k] = u[nidx[n0 + k] - s]
-                if NI:
-                    for k in range(nn):
-                        nu[n0 + k] = ug[k]
-                na = nacc[n0:n0 + nn]
-                nd = ndrv[n0:n0 + nn]
-                for k in range(nn):
-                    a = min(max(na[k] + ug[k] + nd[k], AMIN), AMAX)
-                    na[k] = a * np.int16((a <= THR) & (a >= RESET))
-                    fv[k] = fire_val * np.int8(a > THR)
-                for k in range(nn):
-                    q[nidx[n0 + k] - s] = fv[k]
+                n1 = nptr[blk + 1]
+                for k in range(n0, n1):
+                    j = nidx[k] - s
+                    x = np.int32(u[j])
+                    nu[k] = x
+                    a = min(max(np.int32(nacc[k]) + x + np.int32(ndrv[k]), AMIN), AMAX)
+                    f = a > THR
+                    nacc[k] = np.int16(a) if ((not f) and a >= RESET) else np.int16(0)
+                    q[j] = np.int8(fire_val) if f else np.int8(0)
             if B >= 8:
                 for k in range(nch):
                     r = racc[k]

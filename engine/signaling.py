@@ -246,6 +246,29 @@ class SignalState:
         return acc.reshape(N, B)
 
     # ------------------------------------------------------------------------------------
+    def burst_parts(self):
+        """``(kernel, bufs, cur, head, tail)`` for callers that run whole bursts inside their
+        own compiled loop (``host.robot.fused``): call
+        ``cur = kernel(bufs, cur, *head, drv, *tail, out, steps)`` with ``drv`` the flat
+        ``int16`` drives ``(B * n_inputs,)`` (already checked) and ``out (B, n_channels)``
+        zeroed, then ``bursts_done(cur, bursts, steps)``.  None where the stored encoding
+        may change after a burst (only after WRITE_PHENOTYPE of an unusual state): use
+        ``burst`` then."""
+        neg_neuron, neg_wire, wire_ok = self._mode
+        if not neg_neuron or (wire_ok and not neg_wire):
+            return None
+        head = (self._pad, self._masks, self._offs, neg_wire, -1 if neg_neuron else 1,
+                self._cor_i, self._cor_src, self._cor_w, self._nidx, self._nacc, self._ndrv_idx)
+        tail = (self._chan_cells, self._chan_sign, self._chan_ptr, self._chan_rows, *self._cin)
+        return self._kernel, self._bufs, self._cur, head, tail
+
+    def bursts_done(self, cur, bursts, steps, drives):
+        """Record ``bursts`` bursts of ``steps`` steps run through ``burst_parts``, the
+        last with ``drives`` ``(B, n_inputs)``."""
+        self._cur = int(cur)
+        self.steps += int(bursts) * int(steps)
+        self._drv = np.ascontiguousarray(drives, np.int16)
+
     def set_drives(self, drives):
         """Drives for the following steps: ``(B, n_inputs)`` integers in 0..drive_max."""
         d = check_drives(self.config, drives, self.n_modules)

@@ -144,6 +144,16 @@ class DeviceModules:
         self.device.signal(drives, steps)
         return self.device.read_outputs()
 
+    def burst_parts(self):
+        """The engine's burst for a compiled sample loop (``host.robot.fused``), or None
+        where the device has none (every device but the engine)."""
+        parts = getattr(self.device, "burst_parts", None)
+        return parts() if parts is not None else None
+
+    def bursts_done(self, cur, bursts, steps, drives, outputs):
+        """Tell the device what ran through ``burst_parts``."""
+        self.device.bursts_done(cur, bursts, steps, drives, outputs)
+
     def select(self, keep):
         return DeviceModules(self.device.select(keep), self.ticks[keep], self.stable[keep],
                              self.phenotype.select(keep))

@@ -67,6 +67,21 @@ class EmulatorDevice(Device):
         self._outputs = self._state.burst(drives, steps)        # validates the drives
         self._cycles += self.timing.signal(steps)
 
+    def burst_parts(self):
+        """The compiled engine's burst for a caller's own compiled loop (``host.robot.fused``;
+        ``engine.SignalState.burst_parts``), or None: the golden model has none."""
+        parts = getattr(self._state, "burst_parts", None)
+        return parts() if parts is not None else None
+
+    def bursts_done(self, cur, bursts, steps, drives, outputs):
+        """Account for ``bursts`` SIGNAL + READ_OUTPUTS pairs run through ``burst_parts``
+        (the last with ``drives``, giving ``outputs``), as ``signal`` and ``read_outputs``
+        would have."""
+        steps = self._steps(steps)
+        self._state.bursts_done(cur, bursts, steps, drives)
+        self._outputs = np.array(outputs, np.int64)
+        self._cycles += int(bursts) * (self.timing.signal(steps) + self.timing.read_outputs())
+
     def read_outputs(self):
         self._cycles += self.timing.read_outputs()
         return self._outputs.copy()

@@ -26,6 +26,7 @@ from machine.errors import ConfigError, InputError
 from host.robot.interface import InterfaceParams, BrainInterface
 from host.device import DeviceBackend
 from .fitness import ClockwiseProgress
+from .fused import run_samples
 from machine.checks import known_fields
 from host.robot.khepera import RobotParams, RobotBatch
 from .sensors import N_SENSORS
@@ -209,21 +210,30 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
 
     used = 0
     try:
-        # one sample of the batch: two compiled calls around the burst (RobotParams.caster
-        # "compiled"), or the numpy/pymunk reference path with the same results
-        for _ in range(params.max_samples):
-            values, drives, scaled = robots.sense_drives(iface)
-            if blind:                                  # the noise is drawn all the same
-                n = drives.shape[0]
-                values = np.broadcast_to(far_values, (n, N_SENSORS))
-                drives, scaled = np.broadcast_to(far_drives, drives.shape), np.broadcast_to(far_scaled, scaled.shape)
-            sums = modules.burst(drives, steps)
-            motors, done = robots.move_by_sums(sums, iface, progress)
-            used += 1
-            if rec is not None:
-                where = np.flatnonzero(active == rec.robot)
-                if where.size:
-                    rec.add(int(where[0]), values, scaled, sums, motors, robots, progress.fitness)
+        # the engine with the compiled robot loop runs up to a noise block of samples in
+        # one compiled call (host.robot.fused); otherwise one sample is two compiled calls
+        # around the burst (RobotParams.caster "compiled"), or the numpy/pymunk reference
+        # path; all give the same results
+        fused = rec is None and robots.compiled and hasattr(modules, "burst_parts")
+        far = np.asarray(far_drives).reshape(-1) if blind else None
+        while used < params.max_samples:
+            if fused and modules.burst_parts() is not None:
+                n, done = run_samples(robots, modules, iface, progress, steps,
+                                      params.max_samples - used, far)
+                used += n
+            else:
+                values, drives, scaled = robots.sense_drives(iface)
+                if blind:                                  # the noise is drawn all the same
+                    n = drives.shape[0]
+                    values = np.broadcast_to(far_values, (n, N_SENSORS))
+                    drives, scaled = np.broadcast_to(far_drives, drives.shape), np.broadcast_to(far_scaled, scaled.shape)
+                sums = modules.burst(drives, steps)
+                motors, done = robots.move_by_sums(sums, iface, progress)
+                used += 1
+                if rec is not None:
+                    where = np.flatnonzero(active == rec.robot)
+                    if where.size:
+                        rec.add(int(where[0]), values, scaled, sums, motors, robots, progress.fitness)
             if done.any():
                 retire(done, used)
                 keep = ~done

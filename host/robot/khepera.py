@@ -241,6 +241,23 @@ class RobotBatch:
             return _NO_NOISE, 0
         return self._noise.block_row()
 
+    def noise_span(self, n_max):
+        """How many of the next ``n_max`` control steps the present noise block covers
+        (``host.robot.fused`` runs them in one call; the block is drawn if it is due)."""
+        self._check()
+        p = self.params
+        if not (p.sensor_noise or p.motor_noise):
+            return n_max
+        self._noise.current()
+        return min(n_max, NOISE_BLOCK - self._noise.row)
+
+    def samples_done(self, k):
+        """``k`` control steps were run in place by ``host.robot.fused``."""
+        p = self.params
+        if p.sensor_noise or p.motor_noise:
+            self._noise.row += k
+        self.steps += k
+
     def _end_step(self):
         p = self.params
         if p.sensor_noise or p.motor_noise:
