@@ -10,7 +10,11 @@ cache), then by the references (the numpy golden model and the numpy/pymunk robo
 ``speedup`` is their ratio.  Figures are medians of several runs.  Then the default
 experiment (``cbm evolve``: population 100, 30 generations, 2 workers, the engine) is timed
 end to end, run-folder writing and final figures included (``--quick``: 3 generations, and
-the 30-generation time projected from them).  The last line printed is a JSON object.
+the 30-generation time projected from them), and so is the experiment with the settings it
+had before the sensing evaluation (``earlier_experiment_wall_s``, always 30 generations:
+the ``square`` world, one trial from its start pose, neuron outputs that only fire, 4000
+samples, the real Khepera's 4 mm samples and 53 mm wheel base; the motor noise is Michel's
+now).  The last line printed is a JSON object.
 
     python bench/evolve.py [--quick] [--workers 2]
 """
@@ -32,12 +36,30 @@ import numpy as np  # noqa: E402
 from host.evolution.experiment import (EvolutionConfig, evaluate_population, run_evolution, # noqa: E402
                                        SerialEvaluator)
 from host.evolution.ga import initial_population  # noqa: E402
+from host.robot.episode import EpisodeParams  # noqa: E402
+from host.robot.interface import InterfaceParams  # noqa: E402
+from host.robot.khepera import RobotParams  # noqa: E402
+from host.robot.trials import TrialParams  # noqa: E402
 
 
 def _reference(cfg):
     """The same configuration on the reference robot loop (numpy rays, pymunk crashes)."""
     ep = dataclasses.replace(cfg.episode, robot=dataclasses.replace(cfg.episode.robot, caster="numpy"))
     return dataclasses.replace(cfg, episode=ep)
+
+
+def _earlier(seed):
+    """The default experiment as it was before the sensing evaluation (see the docstring)."""
+    ep = EpisodeParams(InterfaceParams(neuron_activity="fired"), RobotParams(speed_unit=8.0, wheel_base=53.0),
+                       4000, TrialParams(1, 0.0, 0.0, 0.0))
+    return EvolutionConfig(ep, world="square", generations=30, seed=seed)
+
+
+def _timed_run(cfg, workers):
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        rows = run_evolution(os.path.join(tmp, "run"), cfg, workers=workers, progress=False, device="engine")
+        return time.perf_counter() - t, rows
 
 
 def _timed_workload(cfg, pop, device, repeats):
@@ -69,20 +91,21 @@ def main(argv=None):
     print(f"  engine: {t_engine:.2f} s = {samples / t_engine:,.0f} samples/s, {P / t_engine:.1f} evaluations/s")
     print(f"  golden: {t_golden:.2f} s = {samples / t_golden:,.0f} samples/s; speedup {t_golden / t_engine:.1f}x")
     gens = 3 if args.quick else cfg.generations
-    with tempfile.TemporaryDirectory() as tmp:
-        exp = EvolutionConfig(cfg.episode, cfg.ga, cfg.world, gens, cfg.seed)
-        t = time.perf_counter()
-        rows = run_evolution(os.path.join(tmp, "run"), exp, workers=args.workers, progress=False,
-                             device="engine")
-        wall = time.perf_counter() - t
+    wall, rows = _timed_run(EvolutionConfig(cfg.episode, cfg.ga, cfg.world, gens, cfg.seed), args.workers)
     projected = wall / gens * cfg.generations
     print(f"experiment: population {P}, {gens} generations, {args.workers} workers, engine: {wall:.1f} s "
           f"(best fitness {rows[-1]['best']:.3f})"
           + (f"; projected for {cfg.generations} generations: {projected:.0f} s" if gens != cfg.generations else ""))
+    early = _earlier(cfg.seed)
+    early_wall, early_rows = _timed_run(early, args.workers)
+    print(f"the earlier default experiment (square, 1 trial, 'fired', 4000 samples, 4 mm samples): "
+          f"{early.generations} generations, {args.workers} workers, engine: {early_wall:.1f} s "
+          f"(best fitness {early_rows[-1]['best']:.3f})")
     print(json.dumps({"samples_per_s": round(samples / t_engine), "golden_samples_per_s": round(samples / t_golden),
                       "speedup": round(t_golden / t_engine, 2), "evaluations_per_s": round(P / t_engine, 2),
                       "experiment_generations": gens, "experiment_wall_s": round(wall, 2),
-                      "experiment_wall_s_30_generations": round(projected, 1), "workers": args.workers}))
+                      "experiment_wall_s_30_generations": round(projected, 1),
+                      "earlier_experiment_wall_s": round(early_wall, 2), "workers": args.workers}))
     return 0
 
 
