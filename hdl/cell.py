@@ -10,7 +10,11 @@ presented as a blank cell, all zero):
   ``emulator.local_rule.growth_update`` (type and gate; acc and sig pass through);
 - ``signal_next``: the cell after one signaling step with external input ``drive``, equal
   to ``emulator.local_rule.signal_update`` (acc and sig; type and gate pass through);
-- ``next``: one of the two, selected by ``signal``.
+- ``next``: one of the two, selected by ``signal``;
+- ``inp_sum``: the weighted input sum ``s = sum_d w(d) * in[d]`` over the dendrite
+  directions (the axon direction(s) excluded, the drive excluded) that a neuron integrates
+  in the signaling step, aligned with ``next`` (what a channel counts of a neuron under
+  ``neuron_activity = "input"``; meaningful only for a neuron, unused otherwise).
 
 The preset's numbers (dual axon, sign masks, threshold, reset, accumulator width) are
 elaboration parameters of this one implementation, not separate code paths.
@@ -35,7 +39,8 @@ from machine.checks import check_int
 from machine.phenotype import BLANK, NEURON, AXON, DENDRITE
 from machine.presets import get_preset
 
-__all__ = ["state_layout", "NEIGHBOUR_LAYOUT", "Cell", "check_drive_bits", "CUTS", "MAX_STAGES", "tree_sum"]
+__all__ = ["state_layout", "NEIGHBOUR_LAYOUT", "Cell", "check_drive_bits", "CUTS", "MAX_STAGES", "tree_sum",
+           "INP_SUM_BITS"]
 
 #: where the pipeline registers of a ``stages``-stage rule sit
 CUTS = {
@@ -45,6 +50,8 @@ CUTS = {
     3: frozenset({"rx", "sum", "acc"}),
 }
 MAX_STAGES = max(CUTS)
+#: width of the signed ``inp_sum`` output: six terms of -2..2 (a 2-bit sig is -2..1)
+INP_SUM_BITS = 5
 
 
 def state_layout(acc_bits=5):
@@ -120,6 +127,8 @@ class Cell(wiring.Component):
     grow_next, signal_next, next : Out(state_layout)
     changed : Out(1)                  growth: the cell's type changed (blank grew); only
                                       while ``out_valid``
+    inp_sum : Out(signed(INP_SUM_BITS))   the neuron's weighted input sum of the signaling
+                                      step (drive excluded), with ``next``
     """
 
     def __new__(cls, preset="cho-song", drive_bits=4, stages=0, *, src_loc_at=0):
@@ -147,6 +156,7 @@ class Cell(wiring.Component):
             "signal_next": Out(layout),
             "next": Out(layout),
             "changed": Out(1),
+            "inp_sum": Out(signed(INP_SUM_BITS)),
         })
 
     preset = property(lambda self: self._preset)
@@ -204,7 +214,7 @@ class Cell(wiring.Component):
 
         # --- the sums, the growth update, the axon's and dendrite's new sig -------------
         g = own.gate
-        s_neuron = Signal(signed(5))
+        s_neuron = Signal(signed(INP_SUM_BITS))
         m.d.comb += s_neuron.eq(tree_sum(terms[d] for d in range(6)))
         acc_bits = max(p.acc_bits, self._drive_bits + 1) + 1
         acc_drive = Signal(signed(acc_bits))
@@ -237,7 +247,7 @@ class Cell(wiring.Component):
         valid = cut_valid("sum", valid)
         own = cut("sum", own, layout)
         signal = cut("sum", signal, 1)
-        s_neuron = cut("sum", s_neuron, signed(5))
+        s_neuron = cut("sum", s_neuron, signed(INP_SUM_BITS))
         acc_drive = cut("sum", acc_drive, signed(acc_bits))
         sig_dend = cut("sum", sig_dend, signed(2))
         sig_axon = cut("sum", sig_axon, signed(2))
@@ -254,6 +264,7 @@ class Cell(wiring.Component):
         own = cut("acc", own, layout)
         signal = cut("acc", signal, 1)
         raw = cut("acc", raw, signed(raw_bits))
+        s_neuron = cut("acc", s_neuron, signed(INP_SUM_BITS))
         sig_dend = cut("acc", sig_dend, signed(2))
         sig_axon = cut("acc", sig_axon, signed(2))
         g_type = cut("acc", g_type, 2)
@@ -275,6 +286,7 @@ class Cell(wiring.Component):
             sn.type.eq(own.type), sn.gate.eq(own.gate),
             self.changed.eq(valid & g_changed),
             self.out_valid.eq(valid),
+            self.inp_sum.eq(s_neuron),
         ]
         with m.Switch(own.type):
             with m.Case(NEURON):

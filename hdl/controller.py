@@ -115,6 +115,7 @@ class Controller(wiring.Component):
 
         # growth state and results
         g_tick = Signal(16)
+        g_tick1 = Signal(16)            # g_tick + 1 from GROW_START on: no adder after done
         g_phase = Signal(range(max(period, 2)))
         g_chg = Signal()
         g_ticks = Signal(16)
@@ -285,7 +286,8 @@ class Controller(wiring.Component):
                         m.next = "ACK"
 
             with m.State("GROW_START"):
-                m.d.sync += g_at_limit.eq(g_tick == cfg.max_growth_ticks - 1)
+                m.d.sync += [g_at_limit.eq(g_tick == cfg.max_growth_ticks - 1),
+                             g_tick1.eq(g_tick + 1)]
                 m.d.comb += [
                     self.sweep.start.eq(1), self.sweep.signal.eq(0),
                     self.sweep.init.eq(g_tick == 0),
@@ -296,7 +298,7 @@ class Controller(wiring.Component):
 
             with m.State("GROW_WAIT"):
                 with m.If(self.sweep.done):
-                    t1 = g_tick + 1
+                    t1 = g_tick1
                     chg1 = g_chg | self.sweep.changed
                     boundary = g_phase == period - 1
                     stable_now = Signal()

@@ -17,13 +17,15 @@ number of words ends the table.
   words get 0.  The cell rule applies a drive only to a neuron.
 - Channels: the matched entry's channel masks (``io_masks``, 0 for any other word) travel
   with the word through the sweep's pipeline, which hands them back at its ``wb_`` stage
-  (``wb_masks``) with the word's new ``sig`` values; each channel accumulator adds the new
-  ``sig`` of its cells (``+1`` for a neuron that
-  fired, an axon's or dendrite's ``sig``, 0 for a blank).  ``host.clear`` zeroes the sums
-  (at the start of a burst).  Each sum is a signed ``chan_bits``-bit value, wide enough for
-  ``MAX_STEPS`` (65535) steps of every cell of the largest channel at +-1.  A channel's
-  adder takes only the lanes where one of its cells lies (a balanced tree of them), so a
-  channel of a few cells costs a few small adders whatever the lane count.
+  (``wb_masks``) with the word's channel contributions (``wb_act``); each channel
+  accumulator adds the contributions of its cells: an axon's or dendrite's new ``sig``, 0
+  for a blank, and for a neuron ``+1`` in a step where it fired (``neuron_activity =
+  "fired"``) or its signed weighted input sum of the step (``"input"``).  ``host.clear``
+  zeroes the sums (at the start of a burst).  Each sum is a signed ``chan_bits``-bit value,
+  wide enough for ``MAX_STEPS`` (65535) steps of every cell of the largest channel at
+  +-``activity_max`` (``hdl.protocol``).  A channel's adder takes only the lanes where one
+  of its cells lies (a balanced tree of them), so a channel of a few cells costs a few
+  small adders whatever the lane count.
 """
 
 from amaranth import *
@@ -33,6 +35,7 @@ from amaranth.lib.wiring import In, Out
 
 from .cell import tree_sum
 from .protocol import channel_bits
+from .sweep import activity_shape
 
 __all__ = ["IOControl", "IOUnit", "io_table", "channel_bits"]
 
@@ -93,7 +96,7 @@ class IOUnit(wiring.Component):
     io_masks : Out(L * C)               its channel masks (bit ``l * C + k``: lane l's cell is
                                         in channel k), 0 for a word not in the table
     wb_valid : In(1)                    a signaling result at the ``wb_`` stage
-    wb_sig : In(ArrayLayout(signed(2), L))
+    wb_act : In(ArrayLayout(activity_shape, L))   its lanes' channel contributions
     wb_masks : In(L * C)                the masks that travelled with that word
     host : In(IOControl)                drive writes, clear, channel read-out
     """
@@ -113,7 +116,7 @@ class IOUnit(wiring.Component):
             "io_drive": Out(data.ArrayLayout(unsigned(db), lanes)),
             "io_masks": Out(lanes * config.n_channels),
             "wb_valid": In(1),
-            "wb_sig": In(data.ArrayLayout(signed(2), lanes)),
+            "wb_act": In(data.ArrayLayout(activity_shape(config), lanes)),
             "wb_masks": In(lanes * config.n_channels),
             "host": In(IOControl(config)),
         })
@@ -181,7 +184,7 @@ class IOUnit(wiring.Component):
             sums = [Signal(signed(self._chan_bits), name=f"chan{k}") for k in range(C)]
             for k in range(C):
                 used = [l for l in range(L) if any(masks[l] >> k & 1 for _, masks in self._entries)]
-                add = tree_sum(Mux(self.wb_masks[l * C + k], self.wb_sig[l], 0) for l in used)
+                add = tree_sum(Mux(self.wb_masks[l * C + k], self.wb_act[l], 0) for l in used)
                 with m.If(self.host.clear):
                     m.d.sync += sums[k].eq(0)
                 with m.Elif(self.wb_valid):

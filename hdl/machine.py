@@ -1,7 +1,8 @@
 """The CBM-style CoDi machine: memories, sweep, I/O unit and controller.
 
 ``Machine(design)`` is built for a ``machine.Design``: a ``MachineConfig`` (box, preset, input
-cells, channels, growth tick limit, drive range) and a lane count ``L`` (cells updated per
+cells, channels, growth tick limit, drive range, what a channel counts of its neurons:
+``neuron_activity`` "fired" or "input") and a lane count ``L`` (cells updated per
 clock; it divides X).  Its interface is two streams and two status signals:
 
 - ``cmd``: ``In(stream.Signature(32))``: command and data words (``hdl.protocol``);
@@ -33,8 +34,6 @@ from .sweep import Sweep
 __all__ = ["Machine"]
 
 
-
-
 class Machine(wiring.Component):
     """The whole machine for one configuration (see the module docstring).
 
@@ -48,10 +47,6 @@ class Machine(wiring.Component):
         if not isinstance(design, Design):
             raise ConfigError(f"the machine needs a machine.Design, not {type(design).__name__}")
         proto.check_channels(design.config)
-        if design.config.neuron_activity != "fired":
-            raise ConfigError(f"the gateware counts a channel's neurons by their firing only "
-                              f"(neuron_activity 'fired'), not {design.config.neuron_activity!r}; "
-                              f"run this configuration on the engine or emulator device")
         return super().__new__(cls, src_loc_at=src_loc_at + 1)
 
     def __init__(self, design, *, src_loc_at=0):
@@ -138,7 +133,7 @@ class Machine(wiring.Component):
             sweep.io_drive.eq(io.io_drive),
             sweep.io_masks.eq(io.io_masks),
             io.wb_valid.eq(sweep.wb_valid),
-            io.wb_sig.eq(sweep.wb_sig),
+            io.wb_act.eq(sweep.wb_act),
             io.wb_masks.eq(sweep.wb_masks),
         ]
         return m

@@ -23,7 +23,9 @@ command                opcode  argument        data words (host)   response befo
 Cells are in raster order, one per data word, in the low bits (a segment: ``segment_bits``;
 a state word: the packed word of ``machine.phenotype``, 12 bits by default; a drive:
 ``drive_bits``); higher bits are ignored by the machine and must be zero.  Channel sums are
-two's complement, sign-extended to 32 bits.  ``docs/machine.md`` gives the full table,
+two's complement, sign-extended to 32 bits: the sum over the burst's steps of the
+channel's cells' activity (an axon's or dendrite's ``sig``; a neuron's firing, +1, or under
+``neuron_activity = "input"`` its signed input sum, up to ``activity_max`` in magnitude).  ``docs/machine.md`` gives the full table,
 including the INFO and STATUS words.
 
 This module is the wire format the gateware owns: opcodes, word layouts, the INFO words.
@@ -38,7 +40,7 @@ __all__ = [
     "OP_INFO", "OP_STATUS", "OP_LOAD_GENOTYPE", "OP_WRITE_PHENOTYPE", "OP_READ_PHENOTYPE",
     "OP_GROW", "OP_SIGNAL", "OP_READ_OUTPUTS", "OP_ERROR", "OPCODES", "STATUS_WORDS",
     "INFO_WORDS", "STABLE_BIT", "GROWN_BIT", "CYCLE_BITS", "MAX_CHANNEL_CELLS", "channel_bits",
-    "check_channels", "command_word", "split_word", "info_words",
+    "activity_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "command_word", "split_word", "info_words",
 ]
 
 
@@ -74,27 +76,55 @@ OPCODES = {
 STATUS_WORDS = 7
 #: INFO: see ``info_words``
 INFO_WORDS = 8
+#: INFO word 5: the machine counts a channel's neurons by their input
+#: (``neuron_activity = "input"``), not by their firing
+ACTIVITY_INPUT_BIT = 4
 STABLE_BIT = 16
 GROWN_BIT = 17
 CYCLE_BITS = 48
 
 
+def activity_max(config):
+    """The largest magnitude of one cell's contribution to a channel sum in one step.
+
+    1 under ``neuron_activity = "fired"`` (a sig, a firing); under ``"input"`` a neuron adds
+    its weighted input sum, at most its number of dendrite directions: 4 with two axon
+    directions (``dual_axon``), 5 with one.
+    """
+    if config.neuron_activity == "input":
+        return 6 - (2 if config.preset.dual_axon else 1)
+    return 1
+
+
 def channel_bits(config):
-    """Width of the machine's signed channel sums: holds +-MAX_STEPS * (largest channel)."""
+    """Width of the machine's signed channel sums: holds
+    +-MAX_STEPS * activity_max * (largest channel)."""
     n = max((len(ch) for ch in config.channels), default=1)
-    return (MAX_STEPS * n).bit_length() + 1
+    return (MAX_STEPS * activity_max(config) * n).bit_length() + 1
 
 
-#: most cells in one channel: its sum over MAX_STEPS steps fits a signed 32-bit word
+#: most cells in one channel under ``neuron_activity = "fired"``: its sum over MAX_STEPS
+#: steps fits a signed 32-bit word (``max_channel_cells`` for any configuration)
 MAX_CHANNEL_CELLS = ((1 << (WORD_BITS - 1)) - 1) // MAX_STEPS
+
+
+def max_channel_cells(config):
+    """Most cells in one channel of ``config``: MAX_STEPS steps at +-``activity_max`` fit a
+    signed 32-bit response word."""
+    return ((1 << (WORD_BITS - 1)) - 1) // (MAX_STEPS * activity_max(config))
 
 
 def check_channels(config):
     """Refuse channels whose sums could overflow a 32-bit response word."""
+    limit = max_channel_cells(config)
+    why = ""
+    if activity_max(config) > 1:
+        why = (f" (neuron_activity {config.neuron_activity!r}: a cell adds up to "
+               f"+-{activity_max(config)} a step)")
     for k, ch in enumerate(config.channels):
-        if len(ch) > MAX_CHANNEL_CELLS:
+        if len(ch) > limit:
             raise ConfigError(f"channels[{k}] has {len(ch)} cells; a channel may have at most "
-                              f"{MAX_CHANNEL_CELLS} so that its sum fits a 32-bit response word")
+                              f"{limit} so that its sum fits a 32-bit response word{why}")
 
 
 def command_word(opcode, arg=0):
@@ -113,13 +143,15 @@ def info_words(design):
     """The INFO response of a machine built for a ``machine.Design``.
 
     0: ``MAGIC``; 1..3: X, Y, Z; 4: lanes; 5: dual_axon | sign_mask << 1 | wrap_x << 2 |
-    wrap_y << 3 | growth period << 8 | segment bits << 16 | state word bits << 24;
+    wrap_y << 3 | (neuron_activity == "input") << 4 | growth period << 8 | segment bits << 16 |
+    state word bits << 24;
     6: n_inputs | n_channels << 16; 7: max_growth_ticks | drive_bits << 16 | channel bits << 24.
     """
     config, lanes = design.config, design.lanes
     p = config.preset
     X, Y, Z = config.size
     w5 = (int(p.dual_axon) | int(p.sign_mask) << 1 | int(p.wrap_x) << 2 | int(p.wrap_y) << 3
+          | int(config.neuron_activity == "input") << ACTIVITY_INPUT_BIT
           | p.growth_period << 8 | p.segment_bits << 16 | word_bits(p.acc_bits) << 24)
     w6 = config.n_inputs | config.n_channels << 16
     w7 = config.max_growth_ticks | config.drive_bits << 16 | channel_bits(config) << 24

@@ -26,8 +26,15 @@ stage       cycle of word ``w``     what happens
                                     and channel masks
 ``cell_``   ``w + F + 2 + R`` ...   the ``S`` pipeline ranks of the cell rule (the first holds
                                     what the neighbours send and the weighted terms)
-``wb_``     ``w + F + S + 2 + R``   the results' registers, written back to address ``w``
+``wb_``     ``w + F + S + 2 + R``   the results' registers, written back to address ``w``;
+                                    the lanes' channel contributions go to the I/O unit
 ==========  ======================  ===========================================================
+
+A lane's channel contribution (``wb_act``, what the I/O unit adds to the channels its cell
+belongs to) is, under ``neuron_activity = "fired"``, the cell's new ``sig`` (+1 for a neuron
+that fired); under ``"input"`` the neuron's weighted input sum of the step (the cell's
+``inp_sum``, registered beside ``wb_state``) where the cell is a neuron, else its new
+``sig``.  Either way it is valid in the same cycle as ``wb_state``: the timing is the same.
 
 ``done`` is the write-back of the word whose address is ``W - 1`` (``k = W + R + F + S + 1``;
 a ``last`` flag set at ``win_`` travels with the word),
@@ -45,10 +52,16 @@ from amaranth.utils import ceil_log2
 from machine.phenotype import BLANK, NEURON
 from machine.timing import Timing
 
-from .cell import Cell, state_layout
+from .cell import INP_SUM_BITS, Cell, state_layout
 from .window import Window
 
-__all__ = ["SweepControl", "Sweep", "delay"]
+__all__ = ["SweepControl", "Sweep", "delay", "activity_shape"]
+
+
+def activity_shape(config):
+    """Shape of one lane's channel contribution (``wb_act``) under ``config.neuron_activity``:
+    a sig (``signed(2)``) for ``"fired"``, a neuron's input sum for ``"input"``."""
+    return signed(INP_SUM_BITS) if config.neuron_activity == "input" else signed(2)
 
 
 def delay(m, value, n, name, reset_less=True):
@@ -101,7 +114,9 @@ class Sweep(wiring.Component):
     io_masks : In(L * C)                          its channel masks (lane-major), which travel
                                                   with the word to ``wb_``
     wb_valid : Out(1)                             a signaling result at the ``wb_`` stage
-    wb_sig : Out(ArrayLayout(signed(2), L))       its new sig per lane
+    wb_act : Out(ArrayLayout(activity_shape, L))  its channel contribution per lane: the new
+                                                  sig, or (``neuron_activity = "input"``) a
+                                                  neuron's input sum
     wb_masks : Out(L * C)                         the channel masks that came with it
     """
 
@@ -131,7 +146,7 @@ class Sweep(wiring.Component):
             "io_drive": In(data.ArrayLayout(unsigned(config.drive_bits), lanes)),
             "io_masks": In(self._mask_bits),
             "wb_valid": Out(1),
-            "wb_sig": Out(data.ArrayLayout(signed(2), lanes)),
+            "wb_act": Out(data.ArrayLayout(activity_shape(config), lanes)),
             "wb_masks": Out(self._mask_bits),
         })
 
@@ -287,6 +302,16 @@ class Sweep(wiring.Component):
         ]
         for l, lane in enumerate(lanes):
             m.d.sync += wb_state[l].eq(lane.next)
+        # the lanes' channel contributions: the new sig, or a neuron's input sum
+        if cfg.neuron_activity == "input":
+            wb_inp = Signal(data.ArrayLayout(signed(INP_SUM_BITS), L))
+            for l, lane in enumerate(lanes):
+                m.d.sync += wb_inp[l].eq(lane.inp_sum)
+                m.d.comb += self.wb_act[l].eq(Mux(wb_state[l].type == NEURON, wb_inp[l],
+                                                  wb_state[l].sig))
+        else:
+            for l in range(L):
+                m.d.comb += self.wb_act[l].eq(wb_state[l].sig)
         done = wb_valid & wb_last
         m.d.comb += [
             ctl.done.eq(done),
@@ -294,7 +319,6 @@ class Sweep(wiring.Component):
             self.pheno_wr.data.eq(wb_state),
             self.pheno_wr.en.eq(wb_valid),
             self.wb_valid.eq(wb_valid & p_signal),
-            self.wb_sig.eq(Cat(*(wb_state[l].sig for l in range(L)))),
             self.wb_masks.eq(wb_masks),
         ]
         with m.If(done):

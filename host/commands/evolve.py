@@ -60,8 +60,8 @@ def configure(p):
     g.add_argument("--preset", choices=preset_names(), help="CoDi preset (default cho-song)")
     g.add_argument("--neuron-activity", choices=NEURON_ACTIVITIES,
                    help=f"what an output neuron gives its wheel: input (its signed input: -5, 0 "
-                        f"or +5) or fired (+1 a firing: 0 or +5, the only one the gateware "
-                        f"devices count) (default {InterfaceParams.neuron_activity})")
+                        f"or +5) or fired (+1 a firing: 0 or +5) "
+                        f"(default {InterfaceParams.neuron_activity})")
     g.add_argument("--trials", type=int, help=f"trials per individual, from jittered start poses "
                    f"(default {TrialParams.trials})")
     r = p.add_argument_group("run")

@@ -75,8 +75,8 @@ def parse_number(text, name, kind):
 
 def robot_io_config(cfg):
     """``cfg``'s box, preset and tick limit with the robot's own I/O layout (the controller
-    interface's input squares and output squares), counting neurons as the gateware does."""
+    interface's input squares and output squares) and its default neuron activity (what a
+    channel counts of its neurons, ``InterfaceParams.neuron_activity``): what the robot runs."""
     from host.robot.interface import BrainInterface, InterfaceParams
     return BrainInterface(InterfaceParams(size=cfg.size, preset=cfg.preset.name,
-                                          max_growth_ticks=cfg.max_growth_ticks,
-                                          neuron_activity="fired")).config
+                                          max_growth_ticks=cfg.max_growth_ticks)).config

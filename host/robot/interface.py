@@ -56,7 +56,7 @@ class InterfaceParams:
     max_growth_ticks: int = 256
     #: what an output neuron contributes to its channel: "input" (its signed input: it can
     #: drive a wheel forwards and backwards, as the paper's robot does) or "fired" (+1 a
-    #: firing: 0 or +5 only; the gateware devices count only this; machine.MachineConfig)
+    #: firing: 0 or +5 only); every device implements both (machine.MachineConfig)
     neuron_activity: str = "input"
 
     def __post_init__(self):

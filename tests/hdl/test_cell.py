@@ -3,7 +3,9 @@
 Every own type and gate (0..5) appears equally often; everything else (own acc and sig, the
 six neighbours' type, gate, sig and growth mask, the sign mask, the drive, the growth tick)
 is random.  Each case checks both phases at once (``grow_next``/``changed`` against
-``growth_update``, ``signal_next`` against ``signal_update``) and the ``next`` multiplexer.
+``growth_update``, ``signal_next`` against ``signal_update``) and the ``next`` multiplexer,
+and ``inp_sum`` against the reference rule's neuron input sum (``neuron_input_sum`` below:
+the terms of ``signal_update``, checked against its accumulator where nothing saturates).
 """
 
 import numpy as np
@@ -12,7 +14,7 @@ from amaranth import Cat, Fragment
 from amaranth.sim import Simulator
 
 from machine.errors import ConfigError
-from emulator.local_rule import growth_update, signal_update
+from emulator.local_rule import OPP, _axon_dirs, _bits, growth_update, signal_emission, signal_update
 from machine.phenotype import pack_words, unpack_words, word_bits
 from machine.presets import get_preset
 from hdl.cell import Cell, MAX_STAGES, NEIGHBOUR_LAYOUT, state_layout
@@ -70,6 +72,21 @@ def expected(preset, c):
     return grow_word, sig_word, (new_type != c["type"]).astype(np.int64)
 
 
+def neuron_input_sum(preset, c):
+    """``s = sum_d w(d) * in[d]`` over the dendrite directions, from the reference rule's
+    pieces (``signal_emission``, the axon directions, the sign mask), as ``signal_update``
+    computes it for a neuron."""
+    n = len(c["type"])
+    em = signal_emission(preset, c["n_type"].reshape(-1), c["n_gate"].reshape(-1),
+                         c["n_sig"].reshape(-1)).reshape(n, 6, 6)
+    inp = em[:, np.arange(6), OPP]
+    if preset.sign_mask:
+        weight = np.where(_bits(c["sign"]), 1, -1)
+    else:
+        weight = np.ones((n, 6), np.int64)
+    return np.where(_axon_dirs(preset, c["gate"]), 0, weight * inp).sum(1)
+
+
 def _pack_inputs(preset, cell, c, i):
     """One case as the integer value of Cat(own, sign, nbr, tick_a, tick_d, drive, signal)."""
     ab = preset.acc_bits
@@ -101,7 +118,7 @@ def run_cell(preset, c, drive_bits, stages=0, gaps=None):
     inputs = Cat(cell.own.as_value(), cell.sign, cell.nbr.as_value(), cell.tick_a, cell.tick_d,
                  cell.drive, cell.signal)
     outputs = Cat(cell.grow_next.as_value(), cell.signal_next.as_value(), cell.next.as_value(),
-                  cell.changed)
+                  cell.changed, cell.inp_sum)
     wb = word_bits(preset.acc_bits)
     n = len(c["type"])
     values = [_pack_inputs(preset, cell, c, i) for i in range(n)]
@@ -140,9 +157,11 @@ def run_cell(preset, c, drive_bits, stages=0, gaps=None):
     assert not bad_flags, f"changed raised without out_valid after {bad_flags[:3]} results"
     assert len(got) == n
     mask = (1 << wb) - 1
-    g = np.array([[o & mask, (o >> wb) & mask, (o >> 2 * wb) & mask, (o >> 3 * wb) & 1]
-                  for o in got], np.int64)
-    return g[:, 0], g[:, 1], g[:, 2], g[:, 3]
+    ib = len(cell.inp_sum)
+    g = np.array([[o & mask, (o >> wb) & mask, (o >> 2 * wb) & mask, (o >> 3 * wb) & 1,
+                   (o >> (3 * wb + 1)) & ((1 << ib) - 1)] for o in got], np.int64)
+    inp_sum = np.where(g[:, 4] >= 1 << (ib - 1), g[:, 4] - (1 << ib), g[:, 4])
+    return g[:, 0], g[:, 1], g[:, 2], g[:, 3], inp_sum
 
 
 def describe(preset, c, i):
@@ -164,7 +183,7 @@ def test_cell_matches_local_rule(preset, drive_bits, n, stages):
     c = random_cases(p, n, rng, (1 << drive_bits) - 1)
     want_grow, want_sig, want_changed = expected(p, c)
     gaps = np.random.default_rng(stages) if stages > 0 else None
-    got_grow, got_sig, got_next, got_changed = run_cell(p, c, drive_bits, stages, gaps)
+    got_grow, got_sig, got_next, got_changed, got_inp = run_cell(p, c, drive_bits, stages, gaps)
     # every type and gate was exercised
     assert {(t, g) for t, g in zip(c["type"], c["gate"])} == {(t, g) for t in range(4) for g in range(6)}
     for name, got, want in (("grow_next", got_grow, want_grow), ("signal_next", got_sig, want_sig),
@@ -175,12 +194,48 @@ def test_cell_matches_local_rule(preset, drive_bits, n, stages):
                                f"want {unpack_words(want[bad[:1]], p.acc_bits)}")
     want_next = np.where(c["signal"] == 1, want_sig, want_grow)
     assert np.array_equal(got_next, want_next)
+    # inp_sum: the neuron's input sum, whatever the cell's type (the sweep uses it for a neuron)
+    want_inp = neuron_input_sum(p, c)
+    bad = np.flatnonzero(got_inp != want_inp)
+    assert bad.size == 0, (f"{p.name}: inp_sum differs in {bad.size} of {n} cases; first: "
+                           f"{describe(p, c, bad[0])}, got {got_inp[bad[0]]}, want {want_inp[bad[0]]}")
     # the cases were not trivial: growth happened, neurons fired and reset, accumulators saturated
     t, g, a, s = unpack_words(want_sig, p.acc_bits)
     neuron = c["type"] == 1
     assert want_changed.sum() > n // 20
     assert (s[neuron] == 1).sum() > n // 100
     assert ((c["acc"] + c["drive"] > p.acc_max) & neuron).any()
+
+
+def test_neuron_input_sum_is_the_reference_rules():
+    """The test's ``neuron_input_sum`` is what ``signal_update`` integrates: for a neuron
+    whose accumulator neither saturates, fires nor resets, acc' = acc + s + drive."""
+    for name in ("cho-song", "codi-1bit"):
+        p = get_preset(name)
+        c = random_cases(p, 4000, np.random.default_rng(3), 15)
+        c["n_sig"] = np.clip(c["n_sig"], -1, 1)
+        c["type"][:] = 1
+        s = neuron_input_sum(p, c)
+        new_acc, _ = signal_update(p, c["type"], c["gate"], c["acc"], c["sig"], c["sign"],
+                                   c["n_type"], c["n_gate"], c["n_sig"], c["drive"])
+        a = c["acc"] + s + c["drive"]
+        plain = (a >= p.reset_below) & (a <= p.threshold) & (a >= p.acc_min) & (a <= p.acc_max)
+        assert plain.sum() > 500 and np.array_equal(new_acc[plain], a[plain])
+        # legal states: |s| is at most the number of dendrite directions; negative sums occur
+        assert 3 <= np.abs(s).max() <= 6 - (2 if p.dual_axon else 1) and (s < 0).any()
+
+
+@pytest.mark.parametrize("stages", range(MAX_STAGES + 1))
+@pytest.mark.parametrize("preset", ["cho-song", "codi-1bit"])
+def test_inp_sum_is_the_neuron_input_sum_at_every_depth(preset, stages):
+    p = get_preset(preset)
+    rng = np.random.default_rng(100 + stages)
+    c = random_cases(p, 600, rng, 15)
+    gaps = np.random.default_rng(stages) if stages > 0 else None
+    *_, got = run_cell(p, c, 4, stages, gaps)
+    want = neuron_input_sum(p, c)
+    assert np.array_equal(got, want)
+    assert (want < 0).any() and (want > 1).any()
 
 
 def test_state_layout_is_the_emulator_word():

@@ -1,6 +1,7 @@
 """hdl.io: the I/O table, and drives/channel sums in awkward layouts against the model."""
 
 import numpy as np
+import pytest
 
 from machine import MachineConfig
 from hdl.io import io_table
@@ -21,13 +22,16 @@ def test_io_table_without_io():
     assert io_table(MachineConfig("2x2x2"), 1) == ([], [])
 
 
-def test_overlapping_channels_and_crowded_words_match_the_model():
-    """Four inputs in one word, cells in two channels, a channel of every cell."""
+@pytest.mark.parametrize("preset,activity", [("cho-song", "fired"), ("codi-1bit", "input")])
+def test_overlapping_channels_and_crowded_words_match_the_model(preset, activity):
+    """Four inputs in one word, cells in two channels, a channel of every cell; with
+    neuron_activity "input" the lanes' contributions are a neuron's input sum (up to +-5)."""
     size = (4, 4, 3)
     cells = [(x, y, z) for z in range(3) for y in range(4) for x in range(4)]
     inputs = [(x, 1, 1) for x in range(4)] + [(0, 0, 0), (3, 3, 2), (1, 2, 0)]
     channels = [cells, [(x, 1, 1) for x in range(4)] + [(0, 0, 0)], [(1, 1, 1), (1, 2, 0)]]
-    cfg = MachineConfig(size, "cho-song", input_cells=inputs, channels=channels, drive_max=31)
+    cfg = MachineConfig(size, preset, input_cells=inputs, channels=channels, drive_max=31,
+                        neuron_activity=activity)
     rng = np.random.default_rng(21)
     chroms = chromosomes_for(cfg, 2, rng, dense=True)
     stats = check_machine(cfg, 4, chroms, rng, bursts=6, steps=(2, 5))

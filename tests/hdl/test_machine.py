@@ -62,6 +62,60 @@ def test_machine_matches_golden_model(case):
         assert any(not s["stable"] for s in stats), "the tick limit was never reached"
 
 
+# neuron_activity "input": (size, preset, lanes)
+INPUT_CASES = [
+    ((4, 4, 4), "cho-song", 1),
+    ((4, 4, 4), "codi-1bit", 4),
+    ((6, 4, 5), "cho-song", 3),
+    ((6, 4, 5), "codi-1bit", 2),
+    ((8, 4, 4), "codi-1bit", 4),
+    ((6, 3, 4), "cho-song", 6),
+]
+
+
+@pytest.mark.parametrize("size,preset,lanes", INPUT_CASES,
+                         ids=[f"{'x'.join(map(str, s))}-{p}-L{l}" for s, p, l in INPUT_CASES])
+def test_machine_counts_neuron_input_like_the_golden_model(monkeypatch, size, preset, lanes):
+    """neuron_activity "input": a channel's neurons add their signed input sum.  Besides
+    random channels, one channel holds exactly the neurons that chromosome 0 grows (growth
+    does not depend on the I/O layout), so its sum is negative when their inputs are, which
+    the firing rule (>= 0) cannot give; the golden model's outputs are recorded to check
+    that this happened and that the two rules differ on the run."""
+    import gateware_check
+    from emulator import SignalState, grow
+    from machine.phenotype import NEURON
+
+    rng = np.random.default_rng(zlib.crc32(f"input-{size}-{preset}-{lanes}".encode()))
+    base = make_config(size, preset, rng).replace(neuron_activity="input")
+    chroms = np.concatenate([chromosomes_for(base, 1, rng, dense=True) for _ in range(2)])
+    X, Y, Z = size
+    idx = np.flatnonzero(grow(base, chroms[0]).phenotype.type[0] == NEURON)
+    assert idx.size > 0
+    neurons = [(int(i % X), int(i // X % Y), int(i // (X * Y))) for i in idx]
+    cfg = base.replace(channels=list(base.channels) + [neurons])
+
+    seen = []          # (input-rule sums, firing-rule sums) of every burst, golden model
+
+    class Recording(SignalState):
+        def __init__(self, config, phenotype, segments):
+            super().__init__(config, phenotype, segments)
+            self._fired = SignalState(config.replace(neuron_activity="fired"), phenotype, segments)
+
+        def burst(self, drives, steps):
+            out = super().burst(drives, steps)
+            seen.append((out[0].copy(), self._fired.burst(drives, steps)[0]))
+            return out
+
+    monkeypatch.setattr(gateware_check, "SignalState", Recording)
+    stats = check_machine(cfg, lanes, chroms, rng, bursts=10, steps=(3, 4))
+    assert all(s["steps"] >= 30 for s in stats) and len(seen) == 20
+    got = np.array([a for a, _ in seen])
+    fired = np.array([f for _, f in seen])
+    assert (got != fired).any(), "the input and firing rules agree on this run"
+    # chromosome 0's neuron channel went negative: some neuron's input was negative
+    assert got[:10, -1].min() < 0, got[:10, -1].tolist()
+
+
 def test_machine_activity_is_nontrivial():
     """A dense chromosome in a small closed box: outputs must be non-zero somewhere."""
     rng = np.random.default_rng(5)
@@ -115,6 +169,24 @@ def test_too_large_channel_is_refused():
     assert channel_bits(ok) == 32
     cfg = ok.replace(channels=[cells[:32769]])
     with pytest.raises(ConfigError, match=r"channels\[0\] has 32769 cells; a channel may have at most 32768"):
+        Machine(Design(cfg, 1))
+
+
+@pytest.mark.parametrize("preset,amax,limit", [("cho-song", 4, 8192), ("codi-1bit", 5, 6553)])
+def test_too_large_channel_is_refused_when_neurons_count_their_input(preset, amax, limit):
+    # a neuron adds up to its number of dendrite directions a step: 4 (two axon directions)
+    # or 5; the channel's sum over MAX_STEPS steps must still fit a signed 32-bit word
+    from hdl.protocol import MAX_STEPS, activity_max, channel_bits, max_channel_cells
+    cells = [(x, y, z) for z in range(21) for y in range(21) for x in range(21)]
+    ok = MachineConfig("21x21x21", preset, channels=[cells[:limit]], neuron_activity="input")
+    assert activity_max(ok) == amax and max_channel_cells(ok) == limit
+    assert activity_max(ok.replace(neuron_activity="fired")) == 1
+    assert channel_bits(ok) == 32 and MAX_STEPS * amax * limit < 1 << 31
+    assert channel_bits(ok.replace(channels=[cells[:1]])) == (MAX_STEPS * amax).bit_length() + 1
+    cfg = ok.replace(channels=[cells[:1], cells[:limit + 1]])
+    with pytest.raises(ConfigError, match=rf"^channels\[1\] has {limit + 1} cells; a channel may have "
+                       rf"at most {limit} so that its sum fits a 32-bit response word "
+                       rf"\(neuron_activity 'input': a cell adds up to \+-{amax} a step\)$"):
         Machine(Design(cfg, 1))
 
 

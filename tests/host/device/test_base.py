@@ -1,6 +1,7 @@
 """The robot loop on every device: the same chromosome, seed and world give the same
 trajectory, wheel commands and fitness on the emulator, the gateware simulation and the
-Verilated Verilog."""
+Verilated Verilog, with a channel's neurons counted by their firing (``neuron_activity``
+"fired") and by their signed input ("input", the robot's default)."""
 
 import numpy as np
 import pytest
@@ -59,6 +60,37 @@ def test_gateware_simulation_gives_the_emulator_run(population, emulator_runs):
     got = evaluate(population[[i]], None, [i], PARAMS, backend=DeviceBackend("sim", lanes=5), trace_robot=0)
     _same(want, got)
     assert want.samples[0] >= 40
+
+
+# the robot's default: a channel's neurons count their signed input (neuron_activity "input")
+IFACE_INPUT = InterfaceParams(size=(5, 5, 5), region_sizes=(1, 2, 3), burst_steps=8,
+                              neuron_activity="input")
+INPUT_PARAMS = EpisodeParams(interface=IFACE_INPUT, max_samples=20)
+
+
+@pytest.fixture(scope="module")
+def input_robot(population):
+    """A robot whose run under the input rule is the golden model's (the emulator device),
+    and differs from its run under the firing rule: its channel sums go negative."""
+    emu = DeviceBackend("emulator")
+    fired_params = EpisodeParams(interface=IFACE, max_samples=20)
+    for i in range(len(population)):
+        want = evaluate(population[[i]], None, [i], INPUT_PARAMS, backend=emu, trace_robot=0)
+        fired = evaluate(population[[i]], None, [i], fired_params, backend=emu, trace_robot=0)
+        cs, fs = want.trace.channel_sums, fired.trace.channel_sums
+        if (want.samples[0] == 20 and cs.min() <= -4 and cs.shape == fs.shape
+                and not np.array_equal(cs, fs)):
+            return i, want
+    pytest.fail("no robot of the population has negative channel sums under the input rule")
+
+
+@pytest.mark.parametrize("device", ["sim", "verilator"])
+def test_the_input_rule_robot_run_is_the_emulators(population, input_robot, device):
+    i, want = input_robot
+    backend = DeviceBackend("sim", lanes=5) if device == "sim" else DeviceBackend("verilator")
+    got = evaluate(population[[i]], None, [i], INPUT_PARAMS, backend=backend, trace_robot=0)
+    _same(want, got)
+    assert want.trace.channel_sums.min() < 0
 
 
 def test_default_lanes():

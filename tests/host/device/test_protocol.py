@@ -62,6 +62,12 @@ def test_info_words():
     assert w[6] == 4 | 2 << 16
     assert w[7] == 256 | 4 << 16 | proto.channel_bits(cfg) << 24
     assert proto.channel_bits(cfg) == 17          # +-65535 * 1 cell, signed
+    # neurons counted by their input: flag bit 4, +-65535 * 5 (codi-1bit: 5 dendrite directions)
+    cfg = cfg.replace(neuron_activity="input")
+    w = proto.info_words(Design(cfg, 2))
+    assert w[5] == 0b1110 | 1 << proto.ACTIVITY_INPUT_BIT | 4 << 8 | 13 << 16 | 12 << 24
+    assert proto.ACTIVITY_INPUT_BIT == 4
+    assert w[7] == 256 | 4 << 16 | 20 << 24 and proto.channel_bits(cfg) == 20
 
 
 def test_protocol_constants_agree_with_the_timing_model():

@@ -98,22 +98,29 @@ def test_damaged_bytes_are_detected_and_repaired(small_design, small_config, sma
     assert s["rsp_bad"] + s["rsp_timeouts"] >= 5
 
 
-def _robot_setup():
+def _robot_setup(activity="fired", seed=0):
     params = EpisodeParams(interface=InterfaceParams(size=(6, 6, 4), region_sizes=(1, 2, 3),
                                                      output_size=2, burst_steps=6,
-                                                     neuron_activity="fired"),
+                                                     neuron_activity=activity),
                            max_samples=12)
     cfg = BrainInterface(params.interface).config
-    segs = random_chromosomes(cfg, 1, np.random.default_rng(0), seed_probability=0.3,
+    segs = random_chromosomes(cfg, 1, np.random.default_rng(seed), seed_probability=0.3,
                               growth_bit_probability=0.4)
     return params, cfg, segs
 
 
-@pytest.mark.parametrize("faulty", [False, True], ids=["clean", "faults"])
-def test_a_robot_episode_over_the_serial_line_is_the_emulators(faulty):
-    params, cfg, segs = _robot_setup()
+@pytest.mark.parametrize("faulty,activity", [(False, "fired"), (True, "fired"), (False, "input")],
+                         ids=["clean", "faults", "clean-input"])
+def test_a_robot_episode_over_the_serial_line_is_the_emulators(faulty, activity):
+    # "input": a chromosome whose output neurons' signed inputs change the run
+    params, cfg, segs = _robot_setup(activity, seed=4 if activity == "input" else 0)
     want = evaluate(segs, "octagon", [5], params, backend=DeviceBackend("emulator"),
                     trace_robot=0)
+    if activity == "input":
+        fired_params, _, _ = _robot_setup("fired")
+        fired = evaluate(segs, "octagon", [5], fired_params, backend=DeviceBackend("emulator"),
+                         trace_robot=0)
+        assert not np.array_equal(fired.trace.channel_sums, want.trace.channel_sums)
     faults = ByteFaults(flip_to_device={400, 1900}, drop_to_device={1200},
                         flip_to_host={800}, drop_to_host={1500}) if faulty else None
     with VerilatedSerial(Design(cfg, 2), divisor=8, faults=faults) as bridge:

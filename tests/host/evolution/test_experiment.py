@@ -17,7 +17,7 @@ from host.robot.episode import EpisodeParams
 from host.evolution.experiment import (EvolutionConfig, run_evolution, evaluate_population, SerialEvaluator)
 from host.evolution.ga import GAParams
 
-# neuron activity "fired": the configuration every device, the gateware ones included, runs
+# neuron activity "fired" (the spec's rule; "input", the default, has tests of its own)
 SMALL = ["--generations", "3", "--population", "6", "--max-samples", "120", "--seed", "5",
          "--world", "square", "--neuron-activity", "fired"]
 

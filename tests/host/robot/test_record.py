@@ -126,13 +126,10 @@ def test_replay_on_the_verilated_machine_gives_the_same_trace(tmp_path):
     path = tmp_path / "c.json"
     Chromosome(random_chromosomes(cfg, 1, np.random.default_rng(4), seed_probability=0.1)[0],
                cfg.size, cfg.preset.name).save(path)
-    params = tmp_path / "p.json"        # the neuron activity the gateware counts
-    params.write_text(json.dumps({"interface": {"neuron_activity": "fired"}}))
     traces = {}
-    for dev in ("emulator", "verilator"):
+    for dev in ("emulator", "verilator"):              # the default parameters
         out = tmp_path / dev
-        assert main(["replay", str(path), "--samples", "150", "--device", dev, "--out", str(out),
-                     "--params", str(params)]) == 0
+        assert main(["replay", str(path), "--samples", "150", "--device", dev, "--out", str(out)]) == 0
         traces[dev] = json.loads((out / "trace.json").read_text())
     assert traces["emulator"]["trace"] == traces["verilator"]["trace"]
     assert traces["emulator"]["result"] == traces["verilator"]["result"]
