@@ -76,12 +76,18 @@ class Ecp5Pll:
 
 @dataclass(frozen=True)
 class Ice40Pll:
-    """iCE40 SB_PLL40_CORE settings (as icepll works them out): ``out = in * (divf + 1) /
-    ((divr + 1) * 2**divq)``, phase detector 10..133 MHz, VCO 533..1066 MHz."""
+    """iCE40 PLL settings (as icepll works them out): ``out = in * (divf + 1) /
+    ((divr + 1) * 2**divq)``, phase detector 10..133 MHz, VCO 533..1066 MHz.
+
+    ``pad``: the board's clock pin is a PLL's own pad, and the PLL takes it directly
+    (``SB_PLL40_PAD``, e.g. the iCEBreaker); else the clock comes in through an input
+    buffer to ``SB_PLL40_CORE`` (the iCE40-HX8K Breakout's 12 MHz pin, J3, is no PLL pad).
+    """
     in_hz: float
     divr: int
     divf: int
     divq: int
+    pad: bool = True
 
     @property
     def out_hz(self):
@@ -96,7 +102,7 @@ class Ice40Pll:
         return 6
 
     @classmethod
-    def for_freq(cls, in_hz, out_hz):
+    def for_freq(cls, in_hz, out_hz, pad=True):
         best = None
         for divr in range(16):
             pfd = in_hz / (divr + 1)
@@ -110,22 +116,20 @@ class Ice40Pll:
                     out = vco / 2 ** divq
                     err = abs(out - out_hz)
                     if best is None or err < best[0]:
-                        best = (err, cls(in_hz, divr, divf, divq))
+                        best = (err, cls(in_hz, divr, divf, divq, bool(pad)))
         if best is None:
             raise ConfigError(f"no iCE40 PLL setting makes {out_hz / 1e6:g} MHz from "
                               f"{in_hz / 1e6:g} MHz")
         return best[1]
 
-    #: the PLL takes the clock pin itself (SB_PLL40_PAD): the board's clock pad is the PLL's
-    pad = True
-
-    def instance(self, clk_pad, clk_out, locked):
-        return Instance(
-            "SB_PLL40_PAD",
-            p_FEEDBACK_PATH="SIMPLE", p_DIVR=self.divr, p_DIVF=self.divf, p_DIVQ=self.divq,
-            p_FILTER_RANGE=self.filter_range,
-            io_PACKAGEPIN=clk_pad, i_RESETB=1, i_BYPASS=0,
-            o_PLLOUTGLOBAL=clk_out, o_LOCK=locked)
+    def instance(self, clk_in, clk_out, locked):
+        """The PLL: ``clk_in`` is the clock pad itself (``pad``) or a buffered clock."""
+        params = dict(p_FEEDBACK_PATH="SIMPLE", p_DIVR=self.divr, p_DIVF=self.divf,
+                      p_DIVQ=self.divq, p_FILTER_RANGE=self.filter_range, i_RESETB=1,
+                      i_BYPASS=0, o_PLLOUTGLOBAL=clk_out, o_LOCK=locked)
+        if self.pad:
+            return Instance("SB_PLL40_PAD", io_PACKAGEPIN=clk_in, **params)
+        return Instance("SB_PLL40_CORE", i_REFERENCECLK=clk_in, **params)
 
 
 class BoardTop(Elaboratable):

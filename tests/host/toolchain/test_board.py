@@ -64,3 +64,18 @@ def test_cbm_build_icebreaker_bitstream(capsys, tmp_path):
     assert doc["utilisation"]["ICESTORM_PLL"][0] == 1
     assert doc["divisor"] == round(24e6 / 115200)
     assert "load it with: openFPGALoader" in out and "not tried on hardware" in out
+
+
+def test_cbm_build_ice40_hx8k_bitstream_with_a_pll_fed_from_a_plain_pin(capsys, tmp_path):
+    # the HX8K Breakout's 12 MHz pin is no PLL pad: SB_PLL40_PAD fails to pack there
+    assert not find_board("ice40-hx8k-b-evn").pll_pad and find_board("icebreaker").pll_pad
+    out_dir = tmp_path / "hx"
+    rc, out, err = run(capsys, "build", "--board", "ice40-hx8k-b-evn", "--size", "4x4x2",
+                       "--out", str(out_dir))
+    assert rc == 0, err
+    bit = out_dir / "cbm_board.bin"
+    assert bit.is_file() and bit.stat().st_size > 130_000          # an HX8K image is ~135 kB
+    doc = json.loads((out_dir / "build.json").read_text())
+    assert doc["board"] == "ice40-hx8k-b-evn" and doc["freq_mhz"] == 48.0 and doc["timing_met"]
+    assert doc["utilisation"]["ICESTORM_PLL"][0] == 1
+    assert "SB_PLL40_CORE" in (out_dir / "cbm_board.il").read_text()
