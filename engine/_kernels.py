@@ -39,7 +39,7 @@ growth schedule.
 import numpy as np
 import numba
 
-__all__ = ["signal_kernel", "growth_kernel", "BLOCK"]
+__all__ = ["signal_kernel", "burst_steps", "growth_kernel", "BLOCK"]
 
 #: cells per block of the dense signaling pass (the block's sums stay in L1)
 BLOCK = 4096
@@ -72,133 +72,141 @@ def growth_kernel(axon_ticks, dendrite_ticks, period):
     return k
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def burst_steps(THR, RESET, AMIN, AMAX, bufs, cur, pad, masks, offs, wire_neg, fire_val,
+                cor_i, cor_src, cor_w, nidx, nacc, ndrv_idx, drv, chan_cells, chan_sign,
+                chan_ptr, chan_rows, cin_row, cin_mod, cin_neuron, out, steps):
+    """Run ``steps`` steps from ``bufs[cur]``; returns the row holding the new state.
+
+    The neuron numbers ``THR`` (threshold), ``RESET`` (reset below), ``AMIN``, ``AMAX``
+    (accumulator range) come first, as ``int32``: callers pass constants (``signal_kernel``,
+    ``host.robot.fused``), and inlining makes them compile-time constants there.
+
+    A cell's stored value is its sig, or minus its sig where the cell is stored negated
+    (``wire_neg``: axons and dendrites, -1 or 0; neurons store ``fire_val`` when they
+    fire).  ``out`` (B, channels) receives the channel sums (added; ``chan_sign`` undoes
+    the negation); ``nacc`` is updated in place.  ``cin_*`` list the channel entries
+    (row, module, neuron) that count a neuron's signed input instead of its firing
+    (``neuron_activity`` "input"; empty otherwise).
+    """
+    M = masks.shape[1]
+    B = out.shape[0]
+    NN = nidx.shape[0]
+    NC = cor_i.shape[0]
+    nch = chan_cells.shape[0]
+    wm = np.int8(-1) if wire_neg else np.int8(0)
+    ndrv = np.zeros(NN, np.int16)
+    for k in range(NN):
+        if ndrv_idx[k] >= 0:
+            ndrv[k] = drv[ndrv_idx[k]]
+    # first neuron and first correction of each block
+    nblk = (M + BLOCK - 1) // BLOCK
+    nptr = np.zeros(nblk + 1, np.int64)
+    cptr = np.zeros(nblk + 1, np.int64)
+    for k in range(NN):
+        nptr[nidx[k] // BLOCK + 1] += 1
+    for k in range(NC):
+        cptr[cor_i[k] // BLOCK + 1] += 1
+    for k in range(nblk):
+        nptr[k + 1] += nptr[k]
+        cptr[k + 1] += cptr[k]
+    u = np.zeros(BLOCK, np.int8)
+    ug = np.zeros(BLOCK, np.int16)
+    nu = np.zeros(NN, np.int16)
+    NI = cin_row.shape[0]
+    fv = np.zeros(BLOCK, np.int8)
+    racc = np.zeros((nch, B), np.int32)
+    o0 = offs[0]
+    o1 = offs[1]
+    o2 = offs[2]
+    o3 = offs[3]
+    o4 = offs[4]
+    o5 = offs[5]
+    for _ in range(steps):
+        prev = bufs[cur]
+        new = bufs[1 - cur]
+        for blk in range(nblk):
+            s = blk * BLOCK
+            n = min(BLOCK, M - s)
+            e = s + n
+            b = pad + s
+            # dense inputs, three directions per loop (few arrays per loop, so that
+            # the loops vectorise)
+            p0 = prev[b + o0:b + o0 + n]
+            p1 = prev[b + o1:b + o1 + n]
+            p2 = prev[b + o2:b + o2 + n]
+            m0 = masks[0, s:e]
+            m1 = masks[1, s:e]
+            m2 = masks[2, s:e]
+            for j in range(n):
+                u[j] = (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
+            p0 = prev[b + o3:b + o3 + n]
+            p1 = prev[b + o4:b + o4 + n]
+            p2 = prev[b + o5:b + o5 + n]
+            m0 = masks[3, s:e]
+            m1 = masks[4, s:e]
+            m2 = masks[5, s:e]
+            for j in range(n):
+                u[j] += (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
+            # sparse inputs
+            for k in range(cptr[blk], cptr[blk + 1]):
+                j = cor_i[k] - s
+                u[j] += cor_w[k] * prev[cor_src[k]]
+            # axons, dendrites (and blank cells: u = 0)
+            q = new[b:b + n]
+            for j in range(n):
+                q[j] = (min(max(u[j], -1), 1) ^ wm) - wm
+            # neurons: integrate and fire, one pass over the block's compact list
+            n0 = nptr[blk]
+            n1 = nptr[blk + 1]
+            for k in range(n0, n1):
+                j = nidx[k] - s
+                x = np.int32(u[j])
+                nu[k] = x
+                a = min(max(np.int32(nacc[k]) + x + np.int32(ndrv[k]), AMIN), AMAX)
+                f = a > THR
+                nacc[k] = np.int16(a) if ((not f) and a >= RESET) else np.int16(0)
+                q[j] = np.int8(fire_val) if f else np.int8(0)
+        if B >= 8:
+            for k in range(nch):
+                r = racc[k]
+                base = pad + chan_cells[k] * B
+                src = new[base:base + B]
+                for m in range(B):
+                    r[m] += src[m]
+        else:
+            for k in range(nch):
+                base = pad + chan_cells[k] * B
+                for m in range(B):
+                    racc[k, m] += new[base + m]
+        # neurons counting their input: replace the stored value just added by the
+        # input, pre-multiplied by the row's sign (which the final sum multiplies again)
+        for i in range(NI):
+            k = cin_row[i]
+            m = cin_mod[i]
+            racc[k, m] += nu[cin_neuron[i]] * chan_sign[k, m] - new[pad + chan_cells[k] * B + m]
+        cur = 1 - cur
+    for ch in range(out.shape[1]):
+        for p in range(chan_ptr[ch], chan_ptr[ch + 1]):
+            r = racc[chan_rows[p]]
+            sg = chan_sign[chan_rows[p]]
+            for m in range(B):
+                out[m, ch] += r[m] * sg[m]
+    return cur
+
+
 def _make_signal_kernel(threshold, reset_below, acc_min, acc_max):
-    THR = threshold
-    RESET = reset_below
-    AMIN = acc_min
-    AMAX = acc_max
-    AMIN = np.int32(AMIN)
-    AMAX = np.int32(AMAX)
-    THR = np.int32(THR)
-    RESET = np.int32(RESET)
+    THR, RESET, AMIN, AMAX = (np.int32(v) for v in (threshold, reset_below, acc_min, acc_max))
 
     @numba.njit(cache=True, nogil=True)
     def signal_burst(bufs, cur, pad, masks, offs, wire_neg, fire_val, cor_i, cor_src, cor_w,
                      nidx, nacc, ndrv_idx, drv, chan_cells, chan_sign, chan_ptr, chan_rows,
                      cin_row, cin_mod, cin_neuron, out, steps):
-        """Run ``steps`` steps from ``bufs[cur]``; returns the row holding the new state.
-
-        A cell's stored value is its sig, or minus its sig where the cell is stored negated
-        (``wire_neg``: axons and dendrites, -1 or 0; neurons store ``fire_val`` when they
-        fire).  ``out`` (B, channels) receives the channel sums (added; ``chan_sign`` undoes
-        the negation); ``nacc`` is updated in place.  ``cin_*`` list the channel entries
-        (row, module, neuron) that count a neuron's signed input instead of its firing
-        (``neuron_activity`` "input"; empty otherwise).
-        """
-        M = masks.shape[1]
-        B = out.shape[0]
-        NN = nidx.shape[0]
-        NC = cor_i.shape[0]
-        nch = chan_cells.shape[0]
-        wm = np.int8(-1) if wire_neg else np.int8(0)
-        ndrv = np.zeros(NN, np.int16)
-        for k in range(NN):
-            if ndrv_idx[k] >= 0:
-                ndrv[k] = drv[ndrv_idx[k]]
-        # first neuron and first correction of each block
-        nblk = (M + BLOCK - 1) // BLOCK
-        nptr = np.zeros(nblk + 1, np.int64)
-        cptr = np.zeros(nblk + 1, np.int64)
-        for k in range(NN):
-            nptr[nidx[k] // BLOCK + 1] += 1
-        for k in range(NC):
-            cptr[cor_i[k] // BLOCK + 1] += 1
-        for k in range(nblk):
-            nptr[k + 1] += nptr[k]
-            cptr[k + 1] += cptr[k]
-        u = np.zeros(BLOCK, np.int8)
-        ug = np.zeros(BLOCK, np.int16)
-        nu = np.zeros(NN, np.int16)
-        NI = cin_row.shape[0]
-        fv = np.zeros(BLOCK, np.int8)
-        racc = np.zeros((nch, B), np.int32)
-        o0 = offs[0]
-        o1 = offs[1]
-        o2 = offs[2]
-        o3 = offs[3]
-        o4 = offs[4]
-        o5 = offs[5]
-        for _ in range(steps):
-            prev = bufs[cur]
-            new = bufs[1 - cur]
-            for blk in range(nblk):
-                s = blk * BLOCK
-                n = min(BLOCK, M - s)
-                e = s + n
-                b = pad + s
-                # dense inputs, three directions per loop (few arrays per loop, so that
-                # the loops vectorise)
-                p0 = prev[b + o0:b + o0 + n]
-                p1 = prev[b + o1:b + o1 + n]
-                p2 = prev[b + o2:b + o2 + n]
-                m0 = masks[0, s:e]
-                m1 = masks[1, s:e]
-                m2 = masks[2, s:e]
-                for j in range(n):
-                    u[j] = (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
-                p0 = prev[b + o3:b + o3 + n]
-                p1 = prev[b + o4:b + o4 + n]
-                p2 = prev[b + o5:b + o5 + n]
-                m0 = masks[3, s:e]
-                m1 = masks[4, s:e]
-                m2 = masks[5, s:e]
-                for j in range(n):
-                    u[j] += (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
-                # sparse inputs
-                for k in range(cptr[blk], cptr[blk + 1]):
-                    j = cor_i[k] - s
-                    u[j] += cor_w[k] * prev[cor_src[k]]
-                # axons, dendrites (and blank cells: u = 0)
-                q = new[b:b + n]
-                for j in range(n):
-                    q[j] = (min(max(u[j], -1), 1) ^ wm) - wm
-                # neurons: integrate and fire, one pass over the block's compact list
-                n0 = nptr[blk]
-                n1 = nptr[blk + 1]
-                for k in range(n0, n1):
-                    j = nidx[k] - s
-                    x = np.int32(u[j])
-                    nu[k] = x
-                    a = min(max(np.int32(nacc[k]) + x + np.int32(ndrv[k]), AMIN), AMAX)
-                    f = a > THR
-                    nacc[k] = np.int16(a) if ((not f) and a >= RESET) else np.int16(0)
-                    q[j] = np.int8(fire_val) if f else np.int8(0)
-            if B >= 8:
-                for k in range(nch):
-                    r = racc[k]
-                    base = pad + chan_cells[k] * B
-                    src = new[base:base + B]
-                    for m in range(B):
-                        r[m] += src[m]
-            else:
-                for k in range(nch):
-                    base = pad + chan_cells[k] * B
-                    for m in range(B):
-                        racc[k, m] += new[base + m]
-            # neurons counting their input: replace the stored value just added by the
-            # input, pre-multiplied by the row's sign (which the final sum multiplies again)
-            for i in range(NI):
-                k = cin_row[i]
-                m = cin_mod[i]
-                racc[k, m] += nu[cin_neuron[i]] * chan_sign[k, m] - new[pad + chan_cells[k] * B + m]
-            cur = 1 - cur
-        for ch in range(out.shape[1]):
-            for p in range(chan_ptr[ch], chan_ptr[ch + 1]):
-                r = racc[chan_rows[p]]
-                sg = chan_sign[chan_rows[p]]
-                for m in range(B):
-                    out[m, ch] += r[m] * sg[m]
-        return cur
+        """``burst_steps`` for these neuron numbers."""
+        return burst_steps(THR, RESET, AMIN, AMAX, bufs, cur, pad, masks, offs, wire_neg,
+                           fire_val, cor_i, cor_src, cor_w, nidx, nacc, ndrv_idx, drv,
+                           chan_cells, chan_sign, chan_ptr, chan_rows, cin_row, cin_mod,
+                           cin_neuron, out, steps)
 
     return signal_burst
 

@@ -115,7 +115,8 @@ class SignalState:
         self._drv = np.zeros((B, config.n_inputs), np.int16)
         self.steps = 0
         p = config.preset
-        self._kernel = signal_kernel(p.threshold, p.reset_below, p.acc_min, p.acc_max)
+        self._numbers = (int(p.threshold), int(p.reset_below), int(p.acc_min), int(p.acc_max))
+        self._kernel = signal_kernel(*self._numbers)
         # which input each cell is (-1: none); channels: each distinct channel cell once,
         # then each channel's rows among them
         inp_of_cell = np.full(N, -1, np.int64)
@@ -247,9 +248,10 @@ class SignalState:
 
     # ------------------------------------------------------------------------------------
     def burst_parts(self):
-        """``(kernel, bufs, cur, head, tail)`` for callers that run whole bursts inside their
-        own compiled loop (``host.robot.fused``): call
-        ``cur = kernel(bufs, cur, *head, drv, *tail, out, steps)`` with ``drv`` the flat
+        """``(numbers, bufs, cur, head, tail)`` for callers that run whole bursts inside their
+        own compiled loop (``host.robot.fused``): call ``cur = engine._kernels.burst_steps(
+        *numbers, bufs, cur, *head, drv, *tail, out, steps)`` with the neuron ``numbers``
+        (threshold, reset, accumulator range) as constants of that loop, ``drv`` the flat
         ``int16`` drives ``(B * n_inputs,)`` (already checked) and ``out (B, n_channels)``
         zeroed, then ``bursts_done(cur, bursts, steps)``.  None where the stored encoding
         may change after a burst (only after WRITE_PHENOTYPE of an unusual state): use
@@ -260,7 +262,7 @@ class SignalState:
         head = (self._pad, self._masks, self._offs, neg_wire, -1 if neg_neuron else 1,
                 self._cor_i, self._cor_src, self._cor_w, self._nidx, self._nacc, self._ndrv_idx)
         tail = (self._chan_cells, self._chan_sign, self._chan_ptr, self._chan_rows, *self._cin)
-        return self._kernel, self._bufs, self._cur, head, tail
+        return self._numbers, self._bufs, self._cur, head, tail
 
     def bursts_done(self, cur, bursts, steps, drives):
         """Record ``bursts`` bursts of ``steps`` steps run through ``burst_parts``, the

@@ -8,13 +8,17 @@ batch in one call instead (``kernels.sense_batch``, the engine's burst kernel,
 same bits), and returns after the first sample in which a robot is done (crashed or
 lapped), so that the caller retires it exactly as the sample-by-sample loop does.
 
-The burst kernel is specialised per preset (``engine._kernels``), so the loop is too: one
-compiled version per burst kernel, closing over it, cached on disk like the others.
+The burst is specialised per preset's neuron numbers (``engine._kernels``), so the loop is
+too: one compiled version per set of numbers, closing over them (plain integers, so that
+the on-disk cache finds it again in the next process: a closure over a compiled function
+would not be found, since a dispatcher pickles with a per-process id) and calling
+``engine._kernels.burst_steps`` inlined with them as constants.
 """
 
 import numpy as np
 
 from machine.errors import InputError
+from engine._kernels import burst_steps
 from .jit import njit
 from .kernels import post_batch, sense_batch
 from .sensors import N_SENSORS
@@ -24,14 +28,16 @@ __all__ = ["run_samples"]
 _loops = {}
 
 
-def _sample_loop(burst):
-    loop = _loops.get(burst)
+def _sample_loop(numbers):
+    loop = _loops.get(numbers)
     if loop is None:
-        loop = _loops[burst] = _make_sample_loop(burst)
+        loop = _loops[numbers] = _make_sample_loop(*numbers)
     return loop
 
 
-def _make_sample_loop(burst):
+def _make_sample_loop(threshold, reset_below, acc_min, acc_max):
+    THR, RESET, AMIN, AMAX = (np.int32(v) for v in (threshold, reset_below, acc_min, acc_max))
+
     @njit(cache=True, nogil=True)
     def sample_loop(n_max, steps, x, y, theta, crashed, noise, row, sensor_noise, motor_noise,
                     rays, reach, segs, sensors, input_sensor, input_ring, t0, t1, drive,
@@ -42,6 +48,8 @@ def _make_sample_loop(burst):
         """Up to ``n_max`` samples from noise row ``row``; returns ``(samples, cur)``, or
         ``(-1, cur)`` if a wheel would move the robot's radius or more."""
         n, n_in = drives.shape
+        pad, masks, offs, wire_neg, fire_val, cor_i, cor_src, cor_w, nidx, nacc, ndrv_idx = head
+        chan_cells, chan_sign, chan_ptr, chan_rows, cin_row, cin_mod, cin_neuron = tail
         for k in range(n_max):
             r = row + k
             sense_batch(x, y, theta, noise, r, sensor_noise, rays, reach, segs, sensors,
@@ -50,7 +58,10 @@ def _make_sample_loop(burst):
                 for j in range(n_in):
                     drv[i * n_in + j] = far_drives[j] if blind else drives[i, j]
             out[:] = 0
-            cur = burst(bufs, cur, *head, drv, *tail, out, steps)
+            cur = burst_steps(THR, RESET, AMIN, AMAX, bufs, cur, pad, masks, offs, wire_neg,
+                              fire_val, cor_i, cor_src, cor_w, nidx, nacc, ndrv_idx, drv,
+                              chan_cells, chan_sign, chan_ptr, chan_rows, cin_row, cin_mod,
+                              cin_neuron, out, steps)
             n_done = post_batch(out, motor_speed, motors, x, y, theta, crashed, noise, r,
                                 motor_noise, mm_per_unit, wheel_base, radius, segs, cx, cy,
                                 bearing, total, done)
@@ -72,7 +83,7 @@ def run_samples(robots, modules, interface, progress, steps, n_max, far_drives=N
     parts = modules.burst_parts()
     if parts is None or not robots.compiled:
         raise InputError("run_samples needs the compiled robot loop and the engine device")
-    kernel, bufs, cur, head, tail = parts
+    numbers, bufs, cur, head, tail = parts
     n_max = robots.noise_span(n_max)
     sensors, input_sensor, input_ring, t0, t1, drive = interface.tables
     n = robots.n
@@ -88,7 +99,7 @@ def run_samples(robots, modules, interface, progress, steps, n_max, far_drives=N
     p = robots.params
     block, row = robots._noise_block()
     ir = robots.sensors
-    k, cur = _sample_loop(kernel)(
+    k, cur = _sample_loop(numbers)(
         n_max, steps, robots.x, robots.y, robots.theta, robots.crashed, block, row,
         p.sensor_noise, p.motor_noise, ir.rays, ir.reach, robots._segs, sensors, input_sensor,
         input_ring, t0, t1, drive, blind, far, values,

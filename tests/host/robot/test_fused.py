@@ -2,6 +2,9 @@
 loop on the golden model and the numpy/pymunk robot loop."""
 
 import dataclasses
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -140,3 +143,38 @@ def test_run_samples_refuses_a_device_without_a_compiled_burst(population):
     with pytest.raises(InputError, match="engine device"):
         fused.run_samples(robots, modules, iface, ClockwiseProgress(world.centre, robots.x, robots.y),
                           16, 5)
+
+
+_CACHE_SCRIPT = r"""
+import numpy as np
+from machine import random_chromosomes
+from host.device import DeviceBackend
+from host.robot.episode import EpisodeParams, evaluate
+from host.robot.interface import BrainInterface
+segs = random_chromosomes(BrainInterface().config, 2, np.random.default_rng(1))
+r = evaluate(segs, None, [1, 2], EpisodeParams(max_samples=20), DeviceBackend("engine"))
+print(int(r.samples.sum()))
+"""
+
+
+def test_the_sample_loop_is_loaded_from_the_disk_cache_by_the_next_process(tmp_path):
+    """The loop closes over plain numbers, not over a compiled function (whose pickle
+    carries a per-process id): a second process finds it and writes nothing new."""
+    root = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "c"),
+               PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("NUMBA_DISABLE_JIT", None)
+
+    def run():
+        p = subprocess.run([sys.executable, "-c", _CACHE_SCRIPT], cwd=root, env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, p.stderr[-3000:]
+        return p.stdout.strip()
+
+    def files():
+        return sorted(os.path.relpath(os.path.join(r, f), tmp_path)
+                      for r, _, fs in os.walk(tmp_path) for f in fs)
+    first = run()
+    cached = files()
+    assert any("sample_loop" in f and f.endswith(".nbc") for f in cached)
+    assert run() == first and files() == cached
