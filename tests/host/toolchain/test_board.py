@@ -52,14 +52,18 @@ def test_boards_and_refusals(capsys, tmp_path):
     assert rc == 2 and "lanes (4) must divide the box's X size (6)" in err
 
 
-def test_cbm_build_icebreaker_bitstream(capsys, tmp_path):
-    out_dir = tmp_path / "ib"
-    rc, out, err = run(capsys, "build", "--board", "icebreaker", "--size", "4x4x2", "--out",
-                       str(out_dir))
+def build(capsys, out_dir, board, size, image_bytes):
+    """``cbm build`` of a small machine: checks the bitstream's size; the build report and
+    what was printed."""
+    rc, out, err = run(capsys, "build", "--board", board, "--size", size, "--out", str(out_dir))
     assert rc == 0, err
     bit = out_dir / "cbm_board.bin"
-    assert bit.is_file() and bit.stat().st_size > 100_000          # an UP5K image is ~104 kB
-    doc = json.loads((out_dir / "build.json").read_text())
+    assert bit.is_file() and bit.stat().st_size > image_bytes
+    return json.loads((out_dir / "build.json").read_text()), out
+
+
+def test_cbm_build_icebreaker_bitstream(capsys, tmp_path):
+    doc, out = build(capsys, tmp_path / "ib", "icebreaker", "4x4x2", 100_000)   # UP5K: ~104 kB
     assert doc["board"] == "icebreaker" and doc["freq_mhz"] == 24.0 and doc["timing_met"]
     assert doc["utilisation"]["ICESTORM_PLL"][0] == 1
     assert doc["divisor"] == round(24e6 / 115200)
@@ -70,12 +74,7 @@ def test_cbm_build_ice40_hx8k_bitstream_with_a_pll_fed_from_a_plain_pin(capsys, 
     # the HX8K Breakout's 12 MHz pin is no PLL pad: SB_PLL40_PAD fails to pack there
     assert not find_board("ice40-hx8k-b-evn").pll_pad and find_board("icebreaker").pll_pad
     out_dir = tmp_path / "hx"
-    rc, out, err = run(capsys, "build", "--board", "ice40-hx8k-b-evn", "--size", "4x4x2",
-                       "--out", str(out_dir))
-    assert rc == 0, err
-    bit = out_dir / "cbm_board.bin"
-    assert bit.is_file() and bit.stat().st_size > 130_000          # an HX8K image is ~135 kB
-    doc = json.loads((out_dir / "build.json").read_text())
+    doc, _ = build(capsys, out_dir, "ice40-hx8k-b-evn", "4x4x2", 130_000)      # HX8K: ~135 kB
     assert doc["board"] == "ice40-hx8k-b-evn" and doc["freq_mhz"] == 48.0 and doc["timing_met"]
     assert doc["utilisation"]["ICESTORM_PLL"][0] == 1
     assert "SB_PLL40_CORE" in (out_dir / "cbm_board.il").read_text()
