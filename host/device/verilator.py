@@ -94,13 +94,14 @@ def build_library(design, quiet=True, serial=None):
         if r.returncode:
             tail = (r.stderr or r.stdout).strip().splitlines()[-3:]
             raise DeviceError(f"could not link the Verilator harness: {' / '.join(tail)}")
-        os.makedirs(final + ".tmp", exist_ok=True)
-        shutil.copy(os.path.join(work, "libcbm.so"), os.path.join(final + ".tmp", "libcbm.so"))
-        shutil.copy(os.path.join(work, f"{top}.v"), os.path.join(final + ".tmp", f"{top}.v"))
+        # the finished library appears at once: a folder of this process's own, renamed
+        staged = tempfile.mkdtemp(prefix=f"{key}.", suffix=".tmp", dir=os.path.dirname(final))
+        shutil.copy(os.path.join(work, "libcbm.so"), os.path.join(staged, "libcbm.so"))
+        shutil.copy(os.path.join(work, f"{top}.v"), os.path.join(staged, f"{top}.v"))
         try:
-            os.rename(final + ".tmp", final)
+            os.rename(staged, final)
         except OSError:                     # another process finished the same build first
-            shutil.rmtree(final + ".tmp", ignore_errors=True)
+            shutil.rmtree(staged, ignore_errors=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return lib

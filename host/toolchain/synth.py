@@ -499,22 +499,35 @@ def synthesize(config, lanes=1, target="ice40", part=None, package=None, freq_mh
     text = convert(Design(config, lanes))
     what = _describe(config, lanes)
 
-    if out_dir is not None:
-        os.makedirs(out_dir, exist_ok=True)
-        return _synthesize_in(out_dir, text, config, lanes, timing, what, t, p, yosys, nextpnr,
-                              float(freq_mhz), seed, DEFAULT_NAME)
-    with tempfile.TemporaryDirectory(prefix="cbm-synth-") as tmp:
-        return _synthesize_in(tmp, text, config, lanes, timing, what, t, p, yosys, nextpnr,
-                              float(freq_mhz), seed, DEFAULT_NAME)
+    if out_dir is None:
+        with tempfile.TemporaryDirectory(prefix="cbm-synth-") as tmp:
+            return _synthesize_in(tmp, text, config, lanes, timing, what, t, p, yosys, nextpnr,
+                                  float(freq_mhz), seed, DEFAULT_NAME)
+    # kept files: the tools write in a private folder inside out_dir, and each finished file
+    # then replaces its name in out_dir at once (a failed run's logs too); a kept folder
+    # reused loses the earlier run's results first, so none is mistaken for this run's
+    os.makedirs(out_dir, exist_ok=True)
+    for name in KEPT_FILES:
+        if os.path.exists(os.path.join(out_dir, name)):
+            os.remove(os.path.join(out_dir, name))
+    with tempfile.TemporaryDirectory(prefix=".cbm-synth-", dir=out_dir) as tmp:
+        try:
+            return _synthesize_in(tmp, text, config, lanes, timing, what, t, p, yosys, nextpnr,
+                                  float(freq_mhz), seed, DEFAULT_NAME)
+        finally:
+            for name in KEPT_FILES:
+                if os.path.exists(os.path.join(tmp, name)):
+                    os.replace(os.path.join(tmp, name), os.path.join(out_dir, name))
+
+
+#: what ``synthesize(..., out_dir=...)`` keeps
+KEPT_FILES = ("design.v", "yosys.log", "yosys-abc9-failed.log", "stat.json", "design.json",
+              "nextpnr.log", "nextpnr-abc9-failed.log", "report.json")
 
 
 def _synthesize_in(wd, text, config, lanes, timing, what, t, p, yosys, nextpnr, freq, seed, top):
     with open(os.path.join(wd, "design.v"), "w") as f:
         f.write(text)
-    for name in ("yosys.log", "yosys-abc9-failed.log", "stat.json", "design.json", "nextpnr.log",
-                 "nextpnr-abc9-failed.log", "report.json"):
-        if os.path.exists(os.path.join(wd, name)):
-            os.remove(os.path.join(wd, name))   # a kept folder reused: no stale results
 
     # synthesis (relative names: the WebAssembly tools see the working folder), then place
     # and route; on ECP5 a default (abc9) flow that fails inside abc9, or whose netlist

@@ -273,6 +273,7 @@ def test_cbm_synth_real_run_ice40(capsys, tmp_path):
     kept = d / "lanes1"
     for name in ("design.v", "yosys.log", "stat.json", "design.json", "nextpnr.log", "report.json"):
         assert (kept / name).is_file(), name
+    assert not [p for p in kept.iterdir() if p.name.startswith(".")]     # no working folder left
     from hdl.verilog import convert
     cfg = machine_config("2x2x2")
     assert (kept / "design.v").read_text() == convert(Design(cfg, 1))
@@ -294,10 +295,16 @@ def test_cbm_synth_real_run_ice40(capsys, tmp_path):
 
 
 def test_real_run_that_does_not_fit(tmp_path):
-    """2x2x2 with 2 lanes needs more logic cells than an HX1K has (a real nextpnr refusal)."""
+    """2x2x2 with 2 lanes needs more logic cells than an HX1K has (a real nextpnr refusal);
+    the kept folder gets this run's logs, not an earlier run's results."""
+    (tmp_path / "report.json").write_text("an earlier run's")
     with pytest.raises(synth.FitError, match=r"^2x2x2 cho-song with 2 lanes needs \d+ logic cells "
                                              r"\(ICESTORM_LC\); the iCE40 HX1K tq144 has 1280$"):
         synth.synthesize(machine_config("2x2x2"), 2, "ice40", "hx1k", out_dir=tmp_path)
+    assert (tmp_path / "nextpnr.log").is_file() and (tmp_path / "design.v").is_file()
+    report = tmp_path / "report.json"
+    assert not report.exists() or report.read_text() != "an earlier run's"
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
 
 
 @pytest.mark.slow
