@@ -15,7 +15,7 @@ from machine.config import NEURON_ACTIVITIES
 from host.device import DEVICES
 from host.robot.episode import EpisodeParams
 from host.evolution.experiment import EvolutionConfig, run_evolution
-from host.evolution.ga import GAParams
+from host.evolution.ga import GAParams, SELECTIONS
 from host.evolution.runfolder import RunFolder, RunFolderError
 from host.robot.world import DEFAULT_WORLD, world_names
 from host.evolution.cluster import DEFAULT_TIMEOUT
@@ -37,7 +37,11 @@ RESULT_OPTIONS = {
     "world": (("world", "name"), DEFAULT_WORLD),
     "neuron_activity": (("episode", "interface", "neuron_activity"), InterfaceParams.neuron_activity),
     "trials": (("episode", "trials", "trials"), TrialParams.trials),
+    "selection": (("ga", "selection"), GAParams.selection),
+    "tournament_size": (("ga", "tournament_size"), GAParams.tournament_size),
 }
+#: recorded only when not the default (GAParams.to_dict), so older run folders stay valid
+_OMITTED_WHEN_DEFAULT = {"selection", "tournament_size"}
 
 
 def configure(p):
@@ -52,6 +56,12 @@ def configure(p):
     g.add_argument("--crossover-rate", type=float, help=f"pair crossover probability "
                    f"(default {GAParams.crossover_rate})")
     g.add_argument("--elites", type=int, help=f"best individuals kept unchanged (default {GAParams.elites})")
+    g.add_argument("--selection", choices=SELECTIONS,
+                   help=f"who breeds: half (the better half, each parent copied equally often: "
+                        f"the paper's) or tournament (the best of --tournament-size random "
+                        f"individuals, for each child) (default {GAParams.selection})")
+    g.add_argument("--tournament-size", type=int, help=f"individuals per tournament "
+                   f"(default {GAParams.tournament_size})")
     g.add_argument("--max-samples", type=int, help=f"sensor samples per evaluation "
                    f"(default {EpisodeParams.max_samples})")
     g.add_argument("--burst-steps", type=int, help=f"signaling steps per sensor sample "
@@ -99,7 +109,8 @@ def build_config(args):
     episode = EpisodeParams(interface=iface, max_samples=v["max_samples"],
                             trials=TrialParams(trials=v["trials"]))
     ga = GAParams(population=v["population"], mutation_rate=v["mutation_rate"],
-                  crossover_rate=v["crossover_rate"], elites=v["elites"])
+                  crossover_rate=v["crossover_rate"], elites=v["elites"], selection=v["selection"],
+                  tournament_size=v["tournament_size"])
     return EvolutionConfig(episode, ga, v["world"], v["generations"], v["seed"])
 
 
@@ -111,12 +122,14 @@ def _check_resume(args):
         return
     new = build_config(args).to_dict()
     for k in given:
-        path = RESULT_OPTIONS[k][0]
+        path, default = RESULT_OPTIONS[k]
         try:
             old_v = _get(stored, path)
         except (KeyError, TypeError):
-            raise RunFolderError(f"{args.resume}/config.json is not an evolution configuration") from None
-        new_v = _get(new, path)
+            if k not in _OMITTED_WHEN_DEFAULT or not isinstance(stored.get(path[0]), dict):
+                raise RunFolderError(f"{args.resume}/config.json is not an evolution configuration") from None
+            old_v = default
+        new_v = _get(new, path) if k not in _OMITTED_WHEN_DEFAULT else _get(new, path[:1]).get(path[1], default)
         if old_v != new_v:
             opt = "--" + k.replace("_", "-")
             raise RunFolderError(f"{args.resume} was run with {opt} {old_v}, not {given[k]}; "

@@ -3,7 +3,12 @@
 One generation: rank the population by fitness; the better half are the parents; the new
 population is the parents copied to fill the population; random pairs exchange their
 tails by one-point crossover at a segment boundary (the same cut in both, so lengths
-stay equal); mutation replaces whole segments by fresh random ones.  With elitism the best
+stay equal); mutation replaces whole segments by fresh random ones.  ``selection
+"tournament"`` (not the paper's) instead fills the new population with the winners of
+tournaments of ``tournament_size`` individuals drawn at random from the whole population
+(ties to the first drawn): the better an individual, the more copies it gets, where the
+better half gives each parent the same number of copies (docs/results.md: that difference
+decides whether most runs find a lap).  With elitism the best
 ``elites`` individuals pass unchanged (they are still re-evaluated, with fresh sensor noise,
 so the best fitness can drop as in the paper's Fig. 9).
 
@@ -21,7 +26,10 @@ from machine.errors import ConfigError
 from machine.checks import known_fields
 from machine.checks import check_int
 
-__all__ = ["GAParams", "next_generation", "initial_population", "generation_rng"]
+__all__ = ["GAParams", "SELECTIONS", "next_generation", "initial_population", "generation_rng"]
+
+#: how the parents of the next generation are chosen
+SELECTIONS = ("half", "tournament")
 
 
 @dataclass(frozen=True)
@@ -37,6 +45,10 @@ class GAParams:
     mutation_rate: float = 0.002
     #: best individuals copied unchanged into the next generation
     elites: int = 1
+    #: "half": the better half, each copied equally often (the paper's); "tournament": the
+    #: winner of each of ``tournament_size`` random individuals
+    selection: str = "half"
+    tournament_size: int = 3
 
     def __post_init__(self):
         def bad(name, what):
@@ -52,13 +64,19 @@ class GAParams:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
                 bad(name, "a probability in [0, 1]")
         check_int(self.elites, "elites", 0, self.population - 1)
+        if self.selection not in SELECTIONS:
+            bad("selection", f"one of {', '.join(SELECTIONS)}")
+        check_int(self.tournament_size, "tournament_size", 1, self.population)
 
     @property
     def n_parents(self):
         return max(1, int(round(self.population * self.parent_fraction)))
 
     def to_dict(self):
-        return asdict(self)
+        d = asdict(self)
+        if self.selection == "half":          # run folders of the paper's GA stay as they were
+            del d["selection"], d["tournament_size"]
+        return d
 
     @classmethod
     def from_dict(cls, d):
@@ -88,10 +106,15 @@ def next_generation(config: MachineConfig, params: GAParams, population, fitness
         raise ConfigError(f"population has {P} individuals, the GA expects {params.population}")
     rng = generation_rng(seed, generation + 1, 0)
     order = _rank(fitness)
-    parents = population[order[:params.n_parents]]
     E = params.elites
     n_child = P - E
-    children = parents[np.arange(n_child) % len(parents)].copy()
+    if params.selection == "tournament":
+        f = np.asarray(fitness, np.float64)
+        picks = rng.integers(0, P, size=(n_child, params.tournament_size))
+        children = population[picks[np.arange(n_child), np.argmax(f[picks], axis=1)]].copy()
+    else:
+        parents = population[order[:params.n_parents]]
+        children = parents[np.arange(n_child) % len(parents)].copy()
     perm = rng.permutation(n_child)
     cross = rng.random(n_child // 2) < params.crossover_rate
     cuts = rng.integers(1, N, size=n_child // 2) if N > 1 else np.zeros(n_child // 2, np.int64)

@@ -145,6 +145,27 @@ def test_resume_with_other_configuration_is_refused(reference_run, capsys):
     assert (reference_run / "stats.jsonl").read_bytes() == before
 
 
+def test_tournament_selection_is_recorded_and_resumes_exactly(tmp_path, reference_run, capsys):
+    """The paper's selection is not written (older run folders resume as before); a
+    tournament run records it, resumes exactly, and refuses another selection."""
+    assert "selection" not in json.loads((reference_run / "config.json").read_text())["ga"]
+    assert cbm(["evolve", "--resume", str(reference_run), "--selection", "half", "--no-progress"]) == 0
+    out, part = tmp_path / "t", tmp_path / "part"
+    args = [*SMALL, "--selection", "tournament", "--tournament-size", "2", "--workers", "1",
+            "--no-progress"]
+    assert cbm(["evolve", *args, "--out", str(out)]) == 0
+    ga = json.loads((out / "config.json").read_text())["ga"]
+    assert ga["selection"] == "tournament" and ga["tournament_size"] == 2
+    assert (out / "stats.jsonl").read_bytes() != (reference_run / "stats.jsonl").read_bytes()
+    run_evolution(part, EvolutionConfig.from_dict(json.loads((out / "config.json").read_text())),
+                  workers=1, progress=False, stop_after=1)
+    assert cbm(["evolve", "--resume", str(part), "--workers", "1", "--no-progress"]) == 0
+    assert_same_run(out, part)
+    capsys.readouterr()
+    assert cbm(["evolve", "--resume", str(out), "--selection", "half", "--no-progress"]) == 2
+    assert "was run with --selection tournament, not half" in _err(capsys)
+
+
 def test_corrupt_checkpoint_is_refused_and_kept(tmp_path, capsys):
     out = tmp_path / "run"
     run_evolution(out, small_config(), workers=1, progress=False, stop_after=1)

@@ -1,5 +1,5 @@
-"""The GA: truncation to the better half, one-point crossover at segment boundaries,
-whole-segment mutation, elitism, determinism."""
+"""The GA: truncation to the better half or tournaments, one-point crossover at segment
+boundaries, whole-segment mutation, elitism, determinism."""
 
 import numpy as np
 import pytest
@@ -84,6 +84,9 @@ def test_same_seed_same_generation_same_result_and_seeds_differ():
     (dict(crossover_rate=1.5), r"crossover_rate must be a probability in \[0, 1\]"),
     (dict(mutation_rate=-0.1), r"mutation_rate must be a probability in \[0, 1\]"),
     (dict(population=10, elites=10), r"elites must be an integer in 0..9"),
+    (dict(selection="roulette"), r"^selection must be one of half, tournament, not 'roulette'$"),
+    (dict(population=10, tournament_size=11), r"^tournament_size must be an integer in 1..10, not 11$"),
+    (dict(tournament_size=0), r"^tournament_size must be an integer in 1..100, not 0$"),
 ])
 def test_bad_parameters_are_named(kw, msg):
     with pytest.raises(ConfigError, match=msg):
@@ -95,3 +98,43 @@ def test_a_boolean_is_not_a_probability(field):
     # false and true in a config.json used to run as 0 and 1
     with pytest.raises(ConfigError, match=field):
         GAParams(**{field: True})
+
+
+def _sources(new):
+    """The individual each child of ``_pop`` copies (no crossover, no mutation)."""
+    assert all((row == row[0]).all() for row in new)
+    return new[:, 0].astype(int)
+
+
+def test_tournament_winners_are_the_best_of_random_draws():
+    P = 100
+    pop = _pop(P)
+    fitness = np.arange(P, dtype=float)            # individual i has rank P - 1 - i
+    quiet = dict(population=P, crossover_rate=0, mutation_rate=0, elites=0, selection="tournament")
+    # one individual per tournament: no selection pressure, every child a uniform draw
+    flat = _sources(next_generation(CFG, GAParams(**quiet, tournament_size=1), pop, fitness, 2, 0))
+    assert 35 < flat.mean() < 65 and len(set(flat)) > 50
+    # three: the expected winner of three uniform draws is at the 75th percentile
+    three = _sources(next_generation(CFG, GAParams(**quiet, tournament_size=3), pop, fitness, 2, 0))
+    assert 65 < three.mean() < 85 and three.min() >= 2    # the worst two could only win alone
+    # the better half gives every parent exactly two copies, the tournament the best the most
+    half = _sources(next_generation(CFG, GAParams(**{**quiet, "selection": "half"}), pop, fitness, 2, 0))
+    assert (np.bincount(half, minlength=P)[50:] == 2).all()
+    assert np.bincount(three, minlength=P)[90:].sum() > 2 * 10
+
+
+def test_tournament_ties_go_to_the_first_drawn_and_elites_still_lead():
+    P = 12
+    rng = np.random.default_rng(3)
+    pop = rng.integers(0, 128, (P, 64)).astype(np.uint16)
+    fitness = np.ones(P)
+    new = next_generation(CFG, GAParams(population=P, elites=1, selection="tournament"), pop,
+                          fitness, 1, 0)
+    assert np.array_equal(new[0], pop[0]) and new.shape == pop.shape
+
+
+def test_the_papers_selection_is_not_recorded_so_older_runs_stay_the_same():
+    assert "selection" not in GAParams().to_dict()
+    t = GAParams(selection="tournament", tournament_size=4)
+    assert t.to_dict()["selection"] == "tournament" and t.to_dict()["tournament_size"] == 4
+    assert GAParams.from_dict(t.to_dict()) == t and GAParams.from_dict(GAParams().to_dict()) == GAParams()
