@@ -22,7 +22,20 @@ def check_divisor(divisor):
     return check_int(divisor, "divisor (clock cycles per UART bit)", 4, 1 << 24)
 
 
-class UARTRx(wiring.Component):
+class _Serial(wiring.Component):
+    """What both ends of the line share: ``divisor`` clock cycles per bit, checked before
+    the object exists (a refused component is no Elaboratable left unused)."""
+
+    def __new__(cls, divisor, *, src_loc_at=0):
+        divisor = check_divisor(divisor)
+        self = super().__new__(cls, src_loc_at=src_loc_at + 1)
+        self._divisor = divisor
+        return self
+
+    divisor = property(lambda self: self._divisor)
+
+
+class UARTRx(_Serial):
     """8N1 receiver.
 
     Members
@@ -34,12 +47,6 @@ class UARTRx(wiring.Component):
     overrun : Out(1)                 strobe: a byte was lost because ``data`` was not taken
     """
 
-    def __new__(cls, divisor, *, src_loc_at=0):
-        divisor = check_divisor(divisor)
-        self = super().__new__(cls, src_loc_at=src_loc_at + 1)
-        self._divisor = divisor
-        return self
-
     def __init__(self, divisor, *, src_loc_at=0):
         super().__init__({
             "rx": In(1, init=1),
@@ -47,8 +54,6 @@ class UARTRx(wiring.Component):
             "error": Out(1),
             "overrun": Out(1),
         })
-
-    divisor = property(lambda self: self._divisor)
 
     def elaborate(self, platform):
         m = Module()
@@ -99,7 +104,7 @@ class UARTRx(wiring.Component):
         return m
 
 
-class UARTTx(wiring.Component):
+class UARTTx(_Serial):
     """8N1 transmitter.
 
     Members
@@ -108,19 +113,11 @@ class UARTTx(wiring.Component):
     tx : Out(1)                      the serial line (idle high)
     """
 
-    def __new__(cls, divisor, *, src_loc_at=0):
-        divisor = check_divisor(divisor)
-        self = super().__new__(cls, src_loc_at=src_loc_at + 1)
-        self._divisor = divisor
-        return self
-
     def __init__(self, divisor, *, src_loc_at=0):
         super().__init__({
             "data": In(stream.Signature(8)),
             "tx": Out(1, init=1),
         })
-
-    divisor = property(lambda self: self._divisor)
 
     def elaborate(self, platform):
         m = Module()

@@ -114,6 +114,15 @@ def build_config(args):
     return EvolutionConfig(episode, ga, v["world"], v["generations"], v["seed"])
 
 
+def _recorded(doc, k):
+    """Option ``k``'s value in a configuration's JSON form (its default where the form
+    leaves it out)."""
+    path, default = RESULT_OPTIONS[k]
+    if k in _OMITTED_WHEN_DEFAULT:
+        return _get(doc, path[:-1]).get(path[-1], default)
+    return _get(doc, path)
+
+
 def _check_resume(args):
     """Options given with --resume must agree with the run's recorded configuration."""
     stored = RunFolder(args.resume).read_config()
@@ -122,14 +131,11 @@ def _check_resume(args):
         return
     new = build_config(args).to_dict()
     for k in given:
-        path, default = RESULT_OPTIONS[k]
         try:
-            old_v = _get(stored, path)
-        except (KeyError, TypeError):
-            if k not in _OMITTED_WHEN_DEFAULT or not isinstance(stored.get(path[0]), dict):
-                raise RunFolderError(f"{args.resume}/config.json is not an evolution configuration") from None
-            old_v = default
-        new_v = _get(new, path) if k not in _OMITTED_WHEN_DEFAULT else _get(new, path[:1]).get(path[1], default)
+            old_v = _recorded(stored, k)
+        except (KeyError, TypeError, AttributeError):
+            raise RunFolderError(f"{args.resume}/config.json is not an evolution configuration") from None
+        new_v = _recorded(new, k)
         if old_v != new_v:
             opt = "--" + k.replace("_", "-")
             raise RunFolderError(f"{args.resume} was run with {opt} {old_v}, not {given[k]}; "

@@ -217,8 +217,9 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
         fused = rec is None and robots.compiled and hasattr(modules, "burst_parts")
         far = np.asarray(far_drives).reshape(-1) if blind else None
         while used < params.max_samples:
-            if fused and modules.burst_parts() is not None:
-                n, done = run_samples(robots, modules, iface, progress, steps,
+            parts = modules.burst_parts() if fused else None
+            if parts is not None:
+                n, done = run_samples(robots, modules, parts, iface, progress, steps,
                                       params.max_samples - used, far)
                 used += n
             else:

@@ -74,13 +74,12 @@ def _make_sample_loop(threshold, reset_below, acc_min, acc_max):
     return sample_loop
 
 
-def run_samples(robots, modules, interface, progress, steps, n_max, far_drives=None):
+def run_samples(robots, modules, parts, interface, progress, steps, n_max, far_drives=None):
     """Run up to ``n_max`` samples of ``robots`` (a compiled ``RobotBatch``) with
-    ``modules`` (``DeviceModules`` on the engine: ``burst_parts()`` not None) and
-    ``interface`` (a ``BrainInterface``); ``far_drives`` ``(n_inputs,)``: the drives of a
-    blinded robot (None: the sensors' own).  Stops after the first sample in which a
-    robot is done.  Returns ``(samples, done (B,) bool)``."""
-    parts = modules.burst_parts()
+    ``modules`` (``DeviceModules`` on the engine) through ``parts``, their
+    ``burst_parts()``, and ``interface`` (a ``BrainInterface``); ``far_drives``
+    ``(n_inputs,)``: the drives of a blinded robot (None: the sensors' own).  Stops after
+    the first sample in which a robot is done.  Returns ``(samples, done (B,) bool)``."""
     if parts is None or not robots.compiled:
         raise InputError("run_samples needs the compiled robot loop and the engine device")
     numbers, bufs, cur, head, tail = parts

@@ -474,6 +474,11 @@ def _first_error(text):
     return next((ln for ln in lines if "ERROR" in ln), lines[-1] if lines else "no output")
 
 
+#: what ``synthesize(..., out_dir=...)`` keeps
+KEPT_FILES = ("design.v", "yosys.log", "yosys-abc9-failed.log", "stat.json", "design.json",
+              "nextpnr.log", "nextpnr-abc9-failed.log", "report.json")
+
+
 def synthesize(config, lanes=1, target="ice40", part=None, package=None, freq_mhz=100.0,
                seed=1, out_dir=None):
     """Synthesise, place and route ``Machine(Design(config, lanes))`` for one FPGA part.
@@ -518,11 +523,6 @@ def synthesize(config, lanes=1, target="ice40", part=None, package=None, freq_mh
             for name in KEPT_FILES:
                 if os.path.exists(os.path.join(tmp, name)):
                     os.replace(os.path.join(tmp, name), os.path.join(out_dir, name))
-
-
-#: what ``synthesize(..., out_dir=...)`` keeps
-KEPT_FILES = ("design.v", "yosys.log", "yosys-abc9-failed.log", "stat.json", "design.json",
-              "nextpnr.log", "nextpnr-abc9-failed.log", "report.json")
 
 
 def _synthesize_in(wd, text, config, lanes, timing, what, t, p, yosys, nextpnr, freq, seed, top):

@@ -112,7 +112,7 @@ def test_the_device_accounts_for_every_burst_as_signal_and_read_outputs(populati
         return modules, robots, ClockwiseProgress(world.centre, robots.x, robots.y)
 
     m1, r1, p1 = setup()
-    n, done = fused.run_samples(r1, m1, iface, p1, steps, 20)
+    n, done = fused.run_samples(r1, m1, m1.burst_parts(), iface, p1, steps, 20)
     m2, r2, p2 = setup()
     for _ in range(n):
         _, drives, _ = r2.sense_drives(iface)
@@ -141,7 +141,7 @@ def test_run_samples_refuses_a_device_without_a_compiled_burst(population):
     modules = DeviceBackend("emulator").grow(iface.config, population[:2])
     robots = RobotBatch(world, [0, 1])
     with pytest.raises(InputError, match="engine device"):
-        fused.run_samples(robots, modules, iface, ClockwiseProgress(world.centre, robots.x, robots.y),
+        fused.run_samples(robots, modules, modules.burst_parts(), iface, ClockwiseProgress(world.centre, robots.x, robots.y),
                           16, 5)
 
 
