@@ -9,6 +9,7 @@ hang or a ``distributed`` traceback.  While the cluster has no workers it prints
 workers for N s" every ``note_every`` seconds and keeps waiting.
 """
 
+import importlib.util
 import re
 import socket
 import struct
@@ -125,6 +126,17 @@ def probe_scheduler(address, timeout=DEFAULT_TIMEOUT):
             raise DaskError(f"{not_dask}: it answered {_what(head + body)}, not a Dask handshake")
 
 
+def _client_class():
+    """``distributed.Client``; a package that is installed but does not import is one
+    ``CbmError`` that says why (a broken install, a missing shared library, ...)."""
+    try:
+        from distributed import Client
+    except ImportError as e:
+        text = " ".join(str(e).split())[:300] or type(e).__name__
+        raise CbmError(f"--dask: the installed 'distributed' package does not import: {text}") from None
+    return Client
+
+
 def _note(text):
     print(f"cbm: {text}", file=sys.stderr, flush=True)
 
@@ -137,15 +149,13 @@ class DaskEvaluator:
     """
 
     def __init__(self, address, timeout=DEFAULT_TIMEOUT, note_every=10.0, notify=_note):
-        try:
-            from distributed import Client
-        except ImportError:
-            raise CbmError("--dask needs the 'distributed' package: pip install distributed") from None
+        if importlib.util.find_spec("distributed") is None:
+            raise CbmError("--dask needs the 'distributed' package: pip install distributed")
         self.address = address
         self.note_every = note_every
         self.notify = notify
         probe_scheduler(address, timeout)
-        self._client = self._connect(Client, address, timeout)
+        self._client = self._connect(_client_class(), address, timeout)
         try:
             self.n_workers = self._wait_for_workers()
         except BaseException:

@@ -5,12 +5,15 @@ workers says so while it waits.  Only loopback addresses are used."""
 
 import http.server
 import socket
+import sys
 import threading
 import time
 
 import pytest
+from importlib.util import find_spec
 
 from host.commands.cli import main as cbm
+from host.evolution import cluster
 from host.evolution.cluster import DaskError, DaskEvaluator, parse_tcp_address, probe_scheduler
 
 SMALL = ["--generations", "1", "--population", "4", "--max-samples", "30", "--no-progress"]
@@ -56,9 +59,14 @@ class _Quiet(http.server.BaseHTTPRequestHandler):
         pass
 
 
+class _QuietServer(http.server.ThreadingHTTPServer):
+    def handle_error(self, request, client_address):
+        pass                                   # the probe hangs up once it has seen the answer
+
+
 @pytest.fixture
 def http_server():
-    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _Quiet)
+    srv = _QuietServer(("127.0.0.1", 0), _Quiet)
     threading.Thread(target=srv.serve_forever, daemon=True).start()
     yield srv.server_address[1]
     srv.shutdown()
@@ -160,3 +168,33 @@ def test_a_scheduler_without_workers_says_so_while_waiting():
             assert dict(ev.map(_double, [(1,), (5,)])) == {0: 2, 1: 10}
         finally:
             ev.close()
+
+
+def test_a_missing_distributed_is_named_before_anything_else(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(cluster.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "distributed" else find_spec(name, *a))
+    out = tmp_path / "run"
+    rc = cbm(["evolve", *SMALL, "--out", str(out), "--dask", "tcp://127.0.0.1:1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and err == ["cbm evolve: error: --dask needs the 'distributed' package: "
+                               "pip install distributed"]
+    assert not out.exists()
+
+
+def test_a_distributed_that_does_not_import_says_why(tmp_path, capsys, monkeypatch):
+    """An installed package whose import fails (here a stand-in raising what a broken shared
+    library raises) is one line with the reason, not 'not installed' and not a traceback."""
+    fake = tmp_path / "site" / "distributed"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text(
+        'raise ImportError("libzz.so: cannot open shared object file: No such file")\n')
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    monkeypatch.delitem(sys.modules, "distributed", raising=False)
+    monkeypatch.setattr(cluster, "probe_scheduler", lambda address, timeout: None)
+    out = tmp_path / "run"
+    rc = cbm(["evolve", *SMALL, "--out", str(out), "--dask", "tcp://127.0.0.1:1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and err == ["cbm evolve: error: --dask: the installed 'distributed' package "
+                               "does not import: libzz.so: cannot open shared object file: "
+                               "No such file"], err
+    assert not out.exists()

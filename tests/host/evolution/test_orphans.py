@@ -58,7 +58,11 @@ def test_pool_workers_end_with_their_killed_parent(tmp_path, sig):
             if len(workers) >= 2:
                 break
             time.sleep(0.1)
-        assert len(workers) >= 2, f"the pool did not start: {proc.poll()} {_children(proc.pid)}"
+        if len(workers) < 2:
+            rc = proc.poll()
+            err = proc.communicate(timeout=30)[1].decode(errors="replace") if rc is not None else ""
+            pytest.fail(f"the pool did not start (exit status {rc}, children "
+                        f"{_children(proc.pid)}); its stderr ends:\n{err[-3000:]}")
         time.sleep(0.5)                        # let them get to work
         proc.send_signal(sig)
         proc.wait(timeout=10)
