@@ -22,8 +22,8 @@ number of words ends the table.
   for a blank, and for a neuron ``+1`` in a step where it fired (``neuron_activity =
   "fired"``) or its signed weighted input sum of the step (``"input"``).  ``host.clear``
   zeroes the sums (at the start of a burst).  Each sum is a signed ``chan_bits``-bit value,
-  wide enough for ``MAX_STEPS`` (65535) steps of every cell of the largest channel at
-  +-``activity_max`` (``hdl.protocol``).  A channel's adder takes only the lanes where one
+  wide enough for a burst of ``MAX_STEPS`` (65535) steps of every cell of the largest
+  channel at +-``cell_burst_max`` (``hdl.protocol``).  A channel's adder takes only the lanes where one
   of its cells lies (a balanced tree of them), so a channel of a few cells costs a few
   small adders whatever the lane count.
 """

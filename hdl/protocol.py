@@ -40,7 +40,7 @@ __all__ = [
     "OP_INFO", "OP_STATUS", "OP_LOAD_GENOTYPE", "OP_WRITE_PHENOTYPE", "OP_READ_PHENOTYPE",
     "OP_GROW", "OP_SIGNAL", "OP_READ_OUTPUTS", "OP_ERROR", "OPCODES", "STATUS_WORDS",
     "INFO_WORDS", "STABLE_BIT", "GROWN_BIT", "CYCLE_BITS", "MAX_CHANNEL_CELLS", "channel_bits",
-    "activity_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "command_word", "split_word", "info_words",
+    "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "command_word", "split_word", "info_words",
 ]
 
 
@@ -96,11 +96,23 @@ def activity_max(config):
     return 1
 
 
+def cell_burst_max(config):
+    """The largest magnitude of one cell's contribution to a channel sum over one burst of
+    ``MAX_STEPS`` steps.
+
+    ``MAX_STEPS * activity_max``, and under ``"input"`` one ``activity_max`` more: the rule
+    leaves a sig in -1..1, but a state written by WRITE_PHENOTYPE may hold the 2-bit sig -2,
+    so in the first step after it a neuron's input sum can reach twice ``activity_max``.
+    """
+    extra = activity_max(config) if config.neuron_activity == "input" else 0
+    return MAX_STEPS * activity_max(config) + extra
+
+
 def channel_bits(config):
     """Width of the machine's signed channel sums: holds
-    +-MAX_STEPS * activity_max * (largest channel)."""
+    +-``cell_burst_max`` * (largest channel)."""
     n = max((len(ch) for ch in config.channels), default=1)
-    return (MAX_STEPS * activity_max(config) * n).bit_length() + 1
+    return (cell_burst_max(config) * n).bit_length() + 1
 
 
 #: most cells in one channel under ``neuron_activity = "fired"``: its sum over MAX_STEPS
@@ -109,9 +121,9 @@ MAX_CHANNEL_CELLS = ((1 << (WORD_BITS - 1)) - 1) // MAX_STEPS
 
 
 def max_channel_cells(config):
-    """Most cells in one channel of ``config``: MAX_STEPS steps at +-``activity_max`` fit a
-    signed 32-bit response word."""
-    return ((1 << (WORD_BITS - 1)) - 1) // (MAX_STEPS * activity_max(config))
+    """Most cells in one channel of ``config``: a burst's sum (``cell_burst_max`` a cell)
+    fits a signed 32-bit response word."""
+    return ((1 << (WORD_BITS - 1)) - 1) // cell_burst_max(config)
 
 
 def check_channels(config):
@@ -119,8 +131,9 @@ def check_channels(config):
     limit = max_channel_cells(config)
     why = ""
     if activity_max(config) > 1:
-        why = (f" (neuron_activity {config.neuron_activity!r}: a cell adds up to "
-               f"+-{activity_max(config)} a step)")
+        a = activity_max(config)
+        why = (f" (neuron_activity {config.neuron_activity!r}: a cell adds up to +-{a} a step, "
+               f"+-{2 * a} in the first after WRITE_PHENOTYPE)")
     for k, ch in enumerate(config.channels):
         if len(ch) > limit:
             raise ConfigError(f"channels[{k}] has {len(ch)} cells; a channel may have at most "

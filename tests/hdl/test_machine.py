@@ -172,22 +172,53 @@ def test_too_large_channel_is_refused():
         Machine(Design(cfg, 1))
 
 
-@pytest.mark.parametrize("preset,amax,limit", [("cho-song", 4, 8192), ("codi-1bit", 5, 6553)])
+@pytest.mark.parametrize("preset,amax,limit", [("cho-song", 4, 8191), ("codi-1bit", 5, 6553)])
 def test_too_large_channel_is_refused_when_neurons_count_their_input(preset, amax, limit):
     # a neuron adds up to its number of dendrite directions a step: 4 (two axon directions)
-    # or 5; the channel's sum over MAX_STEPS steps must still fit a signed 32-bit word
+    # or 5, and twice that in the first step after a written sig of -2; the channel's sum
+    # over MAX_STEPS steps must still fit a signed 32-bit word
     from hdl.protocol import MAX_STEPS, activity_max, channel_bits, max_channel_cells
     cells = [(x, y, z) for z in range(21) for y in range(21) for x in range(21)]
     ok = MachineConfig("21x21x21", preset, channels=[cells[:limit]], neuron_activity="input")
     assert activity_max(ok) == amax and max_channel_cells(ok) == limit
     assert activity_max(ok.replace(neuron_activity="fired")) == 1
-    assert channel_bits(ok) == 32 and MAX_STEPS * amax * limit < 1 << 31
-    assert channel_bits(ok.replace(channels=[cells[:1]])) == (MAX_STEPS * amax).bit_length() + 1
+    burst = (MAX_STEPS + 1) * amax
+    assert channel_bits(ok) == 32 and burst * limit < 1 << 31 <= burst * (limit + 1)
+    assert channel_bits(ok.replace(channels=[cells[:1]])) == burst.bit_length() + 1
     cfg = ok.replace(channels=[cells[:1], cells[:limit + 1]])
     with pytest.raises(ConfigError, match=rf"^channels\[1\] has {limit + 1} cells; a channel may have "
                        rf"at most {limit} so that its sum fits a 32-bit response word "
-                       rf"\(neuron_activity 'input': a cell adds up to \+-{amax} a step\)$"):
+                       rf"\(neuron_activity 'input': a cell adds up to \+-{amax} a step, \+-{2 * amax} in "
+                       rf"the first after WRITE_PHENOTYPE\)$"):
         Machine(Design(cfg, 1))
+
+
+@pytest.mark.parametrize("preset", ["cho-song", "codi-1bit"])
+def test_the_channel_bound_holds_the_golden_models_first_step_after_a_written_sig(preset):
+    """The bound behind ``channel_bits`` and ``max_channel_cells``, from the golden model: a
+    neuron's one-step input exceeds ``activity_max`` when its inputs hold a written sig of
+    -2 (but never twice it), and stays within it once the rule has clipped every sig."""
+    from emulator import SignalState, grow
+    from hdl.protocol import activity_max
+    from machine.chromosome import random_chromosomes
+    from machine.phenotype import NEURON
+    cfg = MachineConfig("8x8x8", preset, neuron_activity="input")
+    a, rng = activity_max(cfg), np.random.default_rng(5)
+    X, Y, _ = cfg.size
+    first, later = 0, 0
+    for _ in range(24):
+        segs = random_chromosomes(cfg, 1, rng)
+        ph = grow(cfg, segs).phenotype
+        ph.sig[...] = np.where(rng.random(ph.sig.shape) < 0.8, -2, 1)
+        neurons = [(int(i % X), int(i // X % Y), int(i // (X * Y)))
+                   for i in np.flatnonzero(ph.type[0] == NEURON)[:64]]
+        if not neurons:
+            continue
+        st = SignalState(cfg.replace(channels=[[c] for c in neurons]), ph, segs)
+        drives = np.zeros((1, cfg.n_inputs), np.int64)
+        first = max(first, int(np.abs(st.burst(drives, 1)).max()))
+        later = max(later, int(np.abs(st.burst(drives, 3)).max()))
+    assert a < first <= 2 * a and later <= 3 * a
 
 
 def test_machine_elaborates_once():
