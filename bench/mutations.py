@@ -70,6 +70,16 @@ MUTANTS = [
      "with m.Elif(Const(0)):", "a repeated command frame is refused instead of acknowledged"),
     ("delay-line-short", "hdl/window.py", "self._mem = Memory(shape=width, depth=depth - 2, init=[])",
      "self._mem = Memory(shape=width, depth=depth - 3, init=[])", "a delay line one cycle short"),
+    ("array-data-count", "hdl/modules.py", "m.d.sync += left.eq(left - 1)", "m.d.sync += left.eq(left - 2)",
+     "module array: a command's data words counted twice as fast (the rest read as commands)"),
+    ("array-answers-selected", "hdl/modules.py", "with m.Switch(head.module):", "with m.Switch(sel):",
+     "module array: the answer taken from the selected module, not the order queue's head"),
+    ("array-room-not-gated", "hdl/modules.py",
+     "mach.cmd.valid.eq(self.cmd.valid & ~is_module & (sel == k) & room)",
+     "mach.cmd.valid.eq(self.cmd.valid & ~is_module & (sel == k))",
+     "module array: a machine offered a command word while the order queue is full"),
+    ("array-module-ignored", "hdl/modules.py", "                    m.d.sync += sel.eq(arg[:idx_bits])",
+     "                    m.d.sync += sel.eq(0)", "module array: MODULE acknowledged but not applied"),
 ]
 
 

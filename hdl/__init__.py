@@ -6,6 +6,7 @@
 - ``io``: input drives and output-channel sums;
 - ``controller``: the command state machine behind the host streams;
 - ``machine``: the top level, ``Machine(design)`` for a ``machine.Design``;
+- ``modules``: several machines behind one command stream (``ModuleArray``), in order;
 - ``protocol``: the wire format (opcodes, word layouts, INFO words; no gateware);
 - ``verilog``: Verilog generation (the bare machine, and the serial top);
 - ``uart``, ``link``, ``serial_top``, ``serial_format``: the machine on a serial line (8N1

@@ -17,8 +17,15 @@ command                opcode  argument        data words (host)   response befo
 ``GROW``               0x20    --              --                  -- (ack: ticks, stable)
 ``SIGNAL``             0x21    K (16 bits)     n_inputs drives     -- (ack: K)
 ``READ_OUTPUTS``       0x22    --              --                  n_channels sums
+``MODULE``             0x30    k               --                  -- (ack: the module count)
 (any other)            --      --              --                  -- (ack opcode 0xFF)
 =====================  ======  ==============  ==================  ========================
+
+``MODULE`` is answered by a module array (``hdl.modules.ModuleArray``: several machines
+behind one command stream), which sends the following commands to module ``k`` and
+answers every command in the order sent, so that commands to different modules overlap;
+a plain ``Machine`` answers it as an unknown command (``OP_ERROR << 24 | 0x30``), and an
+array answers a ``k`` beyond its modules ``OP_ERROR << 24 | K << 8 | 0x30``.
 
 Cells are in raster order, one per data word, in the low bits (a segment: ``segment_bits``;
 a state word: the packed word of ``machine.phenotype``, 12 bits by default; a drive:
@@ -38,9 +45,9 @@ from machine.phenotype import word_bits
 __all__ = [
     "WORD_BITS", "PROTOCOL_VERSION", "MAGIC", "MAX_STEPS",
     "OP_INFO", "OP_STATUS", "OP_LOAD_GENOTYPE", "OP_WRITE_PHENOTYPE", "OP_READ_PHENOTYPE",
-    "OP_GROW", "OP_SIGNAL", "OP_READ_OUTPUTS", "OP_ERROR", "OPCODES", "STATUS_WORDS",
+    "OP_GROW", "OP_SIGNAL", "OP_READ_OUTPUTS", "OP_MODULE", "OP_ERROR", "MAX_MODULES", "OPCODES", "STATUS_WORDS",
     "INFO_WORDS", "STABLE_BIT", "GROWN_BIT", "CYCLE_BITS", "MAX_CHANNEL_CELLS", "channel_bits",
-    "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "command_word", "split_word", "info_words",
+    "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "data_words", "command_word", "split_word", "info_words",
 ]
 
 
@@ -59,12 +66,15 @@ OP_READ_PHENOTYPE = 0x12
 OP_GROW = 0x20
 OP_SIGNAL = 0x21
 OP_READ_OUTPUTS = 0x22
+OP_MODULE = 0x30
 #: acknowledge opcode of an unknown command (its result is the unknown opcode)
 OP_ERROR = 0xFF
+#: most modules of one module array (``MODULE``'s argument and the error ack's count field)
+MAX_MODULES = 256
 OPCODES = {
     "info": OP_INFO, "status": OP_STATUS, "load_genotype": OP_LOAD_GENOTYPE,
     "write_phenotype": OP_WRITE_PHENOTYPE, "read_phenotype": OP_READ_PHENOTYPE,
-    "grow": OP_GROW, "signal": OP_SIGNAL, "read_outputs": OP_READ_OUTPUTS,
+    "grow": OP_GROW, "signal": OP_SIGNAL, "read_outputs": OP_READ_OUTPUTS, "module": OP_MODULE,
 }
 
 #: STATUS: [ticks | stable << 16 | grown << 17, cycles[31:0], cycles[47:32],
@@ -138,6 +148,13 @@ def check_channels(config):
         if len(ch) > limit:
             raise ConfigError(f"channels[{k}] has {len(ch)} cells; a channel may have at most "
                               f"{limit} so that its sum fits a 32-bit response word{why}")
+
+
+def data_words(config, opcode):
+    """How many data words follow a command word of ``opcode`` on ``cmd`` (0 for a command
+    without data and for an unknown one)."""
+    return {OP_LOAD_GENOTYPE: config.n_cells, OP_WRITE_PHENOTYPE: config.n_cells,
+            OP_SIGNAL: config.n_inputs}.get(opcode, 0)
 
 
 def command_word(opcode, arg=0):

@@ -1,6 +1,7 @@
 """Verilog for a machine configuration (``cbm verilog``).
 
-``convert(config, lanes)`` elaborates a fresh ``Machine`` and returns synthesizable Verilog
+``convert(design)`` elaborates a fresh ``Machine`` (``modules=K``: a ``ModuleArray`` of K
+machines behind the same ports) and returns synthesizable Verilog
 (Amaranth's builtin Yosys back end, ``emit_src=False`` so the text does not depend on where
 the sources live).  The top module's ports are the clock and reset and the flattened
 host interface: ``cmd__payload[31:0]``, ``cmd__valid``, ``cmd__ready`` (out),
@@ -39,11 +40,16 @@ def _check_name(name):
         raise ConfigError(f"module name must be a Verilog identifier, not {name!r}")
 
 
-def convert(design, name=DEFAULT_NAME):
-    """Verilog text of the machine for a ``machine.Design``."""
+def convert(design, name=DEFAULT_NAME, modules=1):
+    """Verilog text of the machine for a ``machine.Design``; with ``modules`` above 1, of a
+    ``hdl.modules.ModuleArray`` of that many machines (the same ports)."""
     _check_name(name)
-    machine = Machine(design)
-    return verilog.convert(machine, name=name, emit_src=False)
+    if modules == 1:
+        top = Machine(design)
+    else:
+        from .modules import ModuleArray
+        top = ModuleArray(design, modules)
+    return verilog.convert(top, name=name, emit_src=False)
 
 
 def convert_serial(design, divisor, name=SERIAL_NAME, **options):

@@ -11,8 +11,8 @@ from typing import Callable
 
 import numpy as np
 
-from hdl.protocol import (GROWN_BIT, INFO_WORDS, MAX_STEPS, OP_GROW, OP_INFO, OP_LOAD_GENOTYPE,
-                          OP_READ_OUTPUTS, OP_READ_PHENOTYPE, OP_SIGNAL, OP_STATUS,
+from hdl.protocol import (GROWN_BIT, INFO_WORDS, MAX_MODULES, MAX_STEPS, OP_GROW, OP_INFO,
+                          OP_LOAD_GENOTYPE, OP_MODULE, OP_READ_OUTPUTS, OP_READ_PHENOTYPE, OP_SIGNAL, OP_STATUS,
                           OP_WRITE_PHENOTYPE, STABLE_BIT, STATUS_WORDS, command_word, info_words,
                           split_word)
 from machine.checks import check_int
@@ -152,6 +152,12 @@ class Protocol:
             return np.array([_signed32(w) for w in words], np.int64)
         return Request("read_outputs", OP_READ_OUTPUTS, [command_word(OP_READ_OUTPUTS)],
                        self._config.n_channels + 1, dec)
+
+    def module(self, k):
+        """Send the following commands to module ``k`` of a module array
+        (``hdl.modules.ModuleArray``); the result is the array's number of modules."""
+        k = check_int(k, "module", 0, MAX_MODULES - 1, InputError)
+        return Request(f"module {k}", OP_MODULE, [command_word(OP_MODULE, k)], 1)
 
     def raw(self, opcode, arg=0, data=(), n_response=1, ack_opcode=None):
         """Any command word (for tests of the machine's answer to an unknown opcode)."""

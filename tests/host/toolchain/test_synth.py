@@ -170,6 +170,8 @@ def test_cbm_synth_missing_tool_is_one_line(monkeypatch, capsys):
     (["--freq", "fast"], "freq must be a number, not 'fast'"),
     (["--freq", "-5"], "freq must be a positive number of MHz, not '-5'"),
     (["--seed", "1.5"], "seed must be an integer, not '1.5'"),
+    (["--modules", "0"], "modules must be an integer in 1..256, not 0"),
+    (["--modules", "two"], "modules must be an integer, not 'two'"),
     (["--size", "4x4x4", "--preset", "nope"], "unknown preset 'nope'"),
 ])
 def test_cbm_synth_refuses_bad_input(capsys, argv, msg):
@@ -192,14 +194,14 @@ def test_lane_candidates():
 
 # ---------------------------------------------------------------------------- the command's logic
 
-def _fake_report(cfg, lanes, fmax):
+def _fake_report(cfg, lanes, fmax, modules=1):
     return synth.SynthReport(
         target="ice40", part="iCE40 HX8K", package="ct256", size="8x8x8", preset="cho-song",
         lanes=lanes, cells=cfg.n_cells, luts=800 + 500 * lanes, ffs=600 + 300 * lanes,
         brams=2 * lanes, carries=100, lutram=0, logic_used=1000 + 700 * lanes,
         logic_available=7680, bram_available=32, utilisation={}, fmax_mhz=fmax, freq_mhz=100.0,
         seed=1, clock="clk", critical_path=None, pass_period=Timing(Design(cfg, lanes)).pass_period,
-        yosys_flow="synth_ice40 -top cbm_machine", yosys_s=1.0, nextpnr_s=2.0)
+        yosys_flow="synth_ice40 -top cbm_machine", yosys_s=1.0, nextpnr_s=2.0, modules=modules)
 
 
 @pytest.fixture
@@ -207,11 +209,12 @@ def fake_tools(monkeypatch):
     """``synthesize`` replaced by one where 1, 2 and 4 lanes fit and more do not."""
     calls = []
 
-    def fake(cfg, lanes, target, part, package=None, freq_mhz=100.0, seed=1, out_dir=None):
+    def fake(cfg, lanes, target, part, package=None, freq_mhz=100.0, seed=1, out_dir=None,
+             modules=1):
         calls.append(lanes)
         if lanes > 4:
             raise synth.FitError(f"{lanes} lanes need {800 + 500 * lanes} logic cells", "LC")
-        return _fake_report(cfg, lanes, 50.0 + lanes)
+        return _fake_report(cfg, lanes, 50.0 + lanes, modules)
 
     monkeypatch.setattr(synth, "synthesize", fake)
     monkeypatch.setattr(synth, "find_tool", lambda name: name)
@@ -240,6 +243,23 @@ def test_cbm_synth_table_and_max_lanes(fake_tools, capsys, tmp_path):
     row = next(ln for ln in out.splitlines() if ln.split()[:1] == ["4"])
     eff = f"{Timing(Design(cfg, 4)).cell_updates_per_cycle() * 54e6:.2e}".replace("e+0", "e")
     assert row.split() == ["4", "2800", "1800", "8", "49.5", "25.0", "54.0", "2.16e8", eff, "3"]
+
+
+def test_cbm_synth_modules_multiply_the_figures(fake_tools, capsys, tmp_path):
+    f = tmp_path / "s.json"
+    rc, out, err = run(capsys, "synth", "--size", "8x8x8", "--lanes", "2", "--modules", "3",
+                       "--json", str(f))
+    assert rc == 0, err
+    assert out.splitlines()[0].startswith("3 modules of 8x8x8 cho-song on iCE40 HX8K ct256: "
+                                          "512 cells each")
+    doc = json.loads(f.read_text())
+    (r,) = doc["runs"]
+    cfg = machine_config("8x8x8")
+    assert doc["modules"] == r["modules"] == 3
+    assert r["peak_updates_per_s"] == pytest.approx(3 * 2 * 52.0 * 1e6)
+    assert r["effective_updates_per_s"] == pytest.approx(
+        3 * Timing(Design(cfg, 2)).cell_updates_per_cycle() * 52.0 * 1e6)
+    assert "peak = modules x lanes x Fmax" in out
 
 
 def test_cbm_synth_a_lane_count_that_does_not_fit_is_an_error(fake_tools, capsys, tmp_path):
@@ -292,6 +312,19 @@ def test_cbm_synth_real_run_ice40(capsys, tmp_path):
     row = next(ln for ln in out.splitlines() if ln.split()[:1] == ["1"])
     assert row.split()[1:4] == [str(r["luts"]), str(r["ffs"]), str(r["brams"])]
     assert f"{r['fmax_mhz']:.1f}" == row.split()[6]
+
+
+def test_real_run_of_a_module_array_ice40(tmp_path):
+    """Two machines behind one command stream: the same ports on the same pins as one
+    machine, about twice its logic, and the figures of both."""
+    from hdl.verilog import convert
+    cfg = machine_config("2x2x2")
+    one = synth.synthesize(cfg, 1, "ice40", out_dir=tmp_path / "one")
+    two = synth.synthesize(cfg, 1, "ice40", out_dir=tmp_path / "two", modules=2)
+    assert (tmp_path / "two" / "design.v").read_text() == convert(Design(cfg, 1), modules=2)
+    assert two.modules == 2 and two.utilisation["SB_IO"][0] == one.utilisation["SB_IO"][0] == 73
+    assert 1.6 * one.ffs < two.ffs and 2 * one.brams == two.brams
+    assert two.effective_updates == pytest.approx(2 * 8 / two.pass_period * two.fmax_mhz * 1e6)
 
 
 def test_real_run_that_does_not_fit(tmp_path):
@@ -411,7 +444,8 @@ def test_cbm_synth_io_robot_synthesises_the_controller_interface(monkeypatch, ca
     from host.robot.interface import BrainInterface, InterfaceParams
     seen = []
 
-    def fake(cfg, lanes, target, part, package=None, freq_mhz=100.0, seed=1, out_dir=None):
+    def fake(cfg, lanes, target, part, package=None, freq_mhz=100.0, seed=1, out_dir=None,
+             modules=1):
         seen.append(cfg)
         return _fake_report(cfg, lanes, 60.0)
 
