@@ -4,7 +4,8 @@ The machine (``hdl.machine.Machine``) has two 32-bit streams: ``cmd`` (host -> m
 ``rsp`` (machine -> host, each word with a ``last`` flag).  The host sends a command word,
 ``opcode << 24 | argument``, followed by the command's data words; the machine answers every
 command with a *response packet*: zero or more data words and then one *acknowledge* word
-``opcode << 24 | result`` with ``last = 1``.  Commands run one after another.
+``opcode << 24 | result`` with ``last = 1``.  A machine runs its commands one after
+another (a module array, ``hdl.modules``, overlaps those of different modules).
 
 =====================  ======  ==============  ==================  ========================
 command                opcode  argument        data words (host)   response before the ack

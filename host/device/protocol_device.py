@@ -17,7 +17,8 @@ __all__ = ["ProtocolDevice"]
 
 class ProtocolDevice(Device):
     """``transports``: one per module, each with ``transact(request) -> (packet, accepted,
-    done)`` and ``close()``."""
+    done)`` and ``close()``; or the slots of module array chips
+    (``host.device.array.ArraySlot``), whose requests go to their chip together."""
 
     def __init__(self, design, transports, check_timing=True):
         super().__init__(design, len(transports))
@@ -26,19 +27,36 @@ class ProtocolDevice(Device):
         self.check_timing = check_timing
         self.last_cycles = np.zeros(self.n_modules, np.int64)
 
+    def _answers(self, requests):
+        """``(packet, cycles or None)`` of ``requests[b]`` on module b: one transaction per
+        module, or, for the slots of a module array chip (``host.device.array``), one
+        stream per chip with all its modules' requests in it."""
+        answers = [None] * len(requests)
+        chips = {}
+        for b, (t, req) in enumerate(zip(self._transports, requests)):
+            chip = getattr(t, "chip", None)
+            if chip is not None:
+                chips.setdefault(id(chip), (chip, []))[1].append((b, t.module, req))
+                continue
+            packet, accepted, done = t.transact(req)
+            answers[b] = (packet, None if done is None or accepted is None else done - accepted)
+        for chip, jobs in chips.values():
+            for (b, _, _), ans in zip(jobs, chip.transact_many([(k, r) for _, k, r in jobs])):
+                answers[b] = ans
+        return answers
+
     def _run(self, requests, expected_cycles=None):
         """Run ``requests[b]`` on module b; returns the decoded results."""
         out = []
         cycles = np.zeros(len(requests), np.int64)
-        for b, (t, req) in enumerate(zip(self._transports, requests)):
-            packet, accepted, done = t.transact(req)
+        for b, (req, (packet, took)) in enumerate(zip(requests, self._answers(requests))):
             try:
                 out.append(req.decode(packet))
             except Exception as e:
                 raise DeviceError(f"{self.name} module {b}: {e}") from None
-            if done is None or accepted is None:
+            if took is None:
                 raise DeviceError(f"{self.name} module {b}: {req.name} never raised done")
-            cycles[b] = done - accepted
+            cycles[b] = took
             if self.check_timing:
                 want = expected_cycles(out[-1]) if callable(expected_cycles) else expected_cycles
                 if want is not None and cycles[b] != want:

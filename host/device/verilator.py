@@ -17,7 +17,10 @@ import sys
 import tempfile
 from importlib import resources
 
+from machine.checks import check_int
+
 from .base import DeviceError
+from .protocol import Protocol
 from .protocol_device import ProtocolDevice
 
 __all__ = ["VerilatorDevice", "VerilatorTransport", "build_library", "verilator_version", "cache_dir"]
@@ -47,12 +50,13 @@ def _need(tool, how):
         raise DeviceError(f"the verilator device needs {tool!r}, which is not on PATH; {how}")
 
 
-def build_library(design, quiet=True, serial=None):
+def build_library(design, quiet=True, serial=None, modules=1):
     """Path of the compiled shared library for this configuration (built if needed).
 
     ``serial``: None for the bare machine (``verilator_harness.cpp``), or a dict of
     ``hdl.verilog.convert_serial`` options (``divisor``, ...) for the machine behind its
-    serial link and UART (``verilator_serial_harness.cpp``).
+    serial link and UART (``verilator_serial_harness.cpp``).  ``modules`` above 1: a
+    module array of that many machines (``hdl.modules.ModuleArray``, the same ports).
     """
     from hdl.verilog import DEFAULT_NAME, SERIAL_NAME, convert, convert_serial
     root, version = _verilator_root()
@@ -60,7 +64,7 @@ def build_library(design, quiet=True, serial=None):
     _need("make", "install make (Debian: apt-get install make)")
     _need("g++", "install a C++ compiler (Debian: apt-get install g++)")
     if serial is None:
-        verilog, top, harness_name = convert(design), DEFAULT_NAME, "verilator_harness.cpp"
+        verilog, top, harness_name = convert(design, modules=modules), DEFAULT_NAME, "verilator_harness.cpp"
     else:
         verilog = convert_serial(design, **serial)
         top, harness_name = SERIAL_NAME, "verilator_serial_harness.cpp"
@@ -81,7 +85,10 @@ def build_library(design, quiet=True, serial=None):
         env.setdefault("CXXFLAGS", "--std=c++20 -DVL_TIME_CONTEXT")
         cmd = [sys.executable, "-m", "verilator", "--cc", f"{top}.v", "--top-module", top,
                "-O2", "--build", "-j", str(min(4, os.cpu_count() or 1)), "-Wno-fatal", "-Wno-lint",
-               "-Wno-style", "-CFLAGS", "-fPIC -O2", "-MAKEFLAGS", "CXX=g++"]
+               "-Wno-style", "-CFLAGS", "-fPIC -O2", "-MAKEFLAGS", "CXX=g++",
+               # the wheel's make rules leave g++'s flag for the precompiled header empty
+               # (used once the model has several source files, as a module array has)
+               "-MAKEFLAGS", "CFG_CXXFLAGS_PCH_I=-include"]
         r = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
         if r.returncode:
             tail = (r.stderr or r.stdout).strip().splitlines()[-3:]
@@ -119,6 +126,11 @@ def _load(path):
                                     ctypes.POINTER(ctypes.c_uint32), ctypes.c_int, ctypes.c_uint64,
                                     ctypes.POINTER(ctypes.c_uint64), ctypes.POINTER(ctypes.c_uint64)]
         lib.cbm_command.restype = ctypes.c_int
+        if hasattr(lib, "cbm_stream"):                  # the bare machine's harness
+            lib.cbm_stream.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32), ctypes.c_int,
+                                       ctypes.POINTER(ctypes.c_uint32), ctypes.c_int,
+                                       ctypes.POINTER(ctypes.c_int), ctypes.c_int, ctypes.c_uint64]
+            lib.cbm_stream.restype = ctypes.c_int
         _LIBS[path] = lib
     return lib
 
@@ -152,15 +164,62 @@ class VerilatorTransport:
         done = None if self._done.value == none else self._done.value
         return list(out[:got]), acc, done
 
+    def stream(self, words, n_packets):
+        """Offer ``words`` back to back and return the next ``n_packets`` response packets."""
+        if self._h is None:
+            raise DeviceError("the Verilated machine has been closed")
+        n = len(words)
+        buf = (ctypes.c_uint32 * max(n, 1))(*words)
+        cap = n * 64 + 1024
+        out = (ctypes.c_uint32 * cap)()
+        ends = (ctypes.c_int * max(n_packets, 1))()
+        got = self._lib.cbm_stream(self._h, buf, n, out, cap, ends, n_packets, MAX_CYCLES)
+        if got == -1:
+            raise DeviceError(f"no answer to {n_packets} commands within {MAX_CYCLES} cycles")
+        if got == -2:
+            raise DeviceError(f"more than {cap} response words to {n_packets} commands")
+        cuts = [0] + list(ends[:n_packets])
+        return [list(out[a:b]) for a, b in zip(cuts, cuts[1:])]
+
     def close(self):
         if self._h is not None:
             self._lib.cbm_free(self._h)
             self._h = None
 
 
+class _ChipOwner:
+    """Closes a chip's transport when the last of its ``n`` slots is closed."""
+
+    def __init__(self, transport, n):
+        self._transport, self._left = transport, n
+
+    def __call__(self, slot):
+        self._left -= 1
+        if self._left == 0:
+            self._transport.close()
+
+
 class VerilatorDevice(ProtocolDevice):
+    """``n_modules`` machines, each a Verilated model of its own; with ``modules_per_chip``
+    K above 1, Verilated module arrays (``hdl.modules.ModuleArray``) of K machines each,
+    every command running on all the modules of a chip at once (``host.device.array``)."""
+
     name = "verilator"
 
-    def __init__(self, design, n_modules, check_timing=True):
-        lib = _load(build_library(design))
-        super().__init__(design, [VerilatorTransport(lib) for _ in range(n_modules)], check_timing)
+    def __init__(self, design, n_modules, check_timing=True, modules_per_chip=1):
+        from hdl.protocol import MAX_MODULES
+        from .array import ArrayChip, ArraySlot
+        K = check_int(modules_per_chip, "modules_per_chip", 1, MAX_MODULES)
+        lib = _load(build_library(design, modules=K))
+        if K == 1:
+            transports = [VerilatorTransport(lib) for _ in range(n_modules)]
+        else:
+            transports = []
+            n = check_int(n_modules, "n_modules", lo=0)
+            for c in range(-(-n // K)):
+                t = VerilatorTransport(lib)
+                chip = ArrayChip(t.stream, K, Protocol(design), f"verilator chip {c}")
+                here = min(K, n - c * K)
+                owner = _ChipOwner(t, here)
+                transports += [ArraySlot(chip, k, owner) for k in range(here)]
+        super().__init__(design, transports, check_timing)

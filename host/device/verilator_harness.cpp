@@ -82,4 +82,42 @@ int cbm_command(void* p, const uint32_t* words, int n_words, uint32_t* resp, int
     return got;
 }
 
+// cbm_stream() offers n_words words on cmd back to back (several commands, for a module
+// array: hdl/modules.py) with rsp.ready high, and collects response words until n_packets
+// packets have ended (a word with last set); ends[k] is the number of words up to the end
+// of packet k.  Returns the number of response words, -1 on timeout, -2 if they are more
+// than max_resp.
+int cbm_stream(void* p, const uint32_t* words, int n_words, uint32_t* resp, int max_resp,
+               int* ends, int n_packets, uint64_t max_cycles) {
+    Handle* h = static_cast<Handle*>(p);
+    Vcbm_machine* t = h->top;
+    const uint64_t start = h->cycle;
+    int sent = 0, got = 0, packets = 0;
+    t->cmd___05Fvalid = n_words > 0;
+    t->cmd___05Fpayload = n_words > 0 ? words[0] : 0;
+    while (packets < n_packets) {
+        t->clk = 0;
+        t->eval();
+        const bool ready = t->cmd___05Fready, rvalid = t->rsp___05Fvalid;
+        const uint64_t rdata = t->rsp___05Fpayload;
+        t->clk = 1;
+        t->eval();
+        h->cycle++;
+        if (sent < n_words && ready) {
+            ++sent;
+            t->cmd___05Fvalid = sent < n_words;
+            t->cmd___05Fpayload = sent < n_words ? words[sent] : 0;
+        }
+        if (rvalid) {
+            if (got >= max_resp) return -2;
+            resp[got++] = static_cast<uint32_t>(rdata);
+            if (rdata >> 32) ends[packets++] = got;
+        }
+        if (h->cycle - start > max_cycles) return -1;
+    }
+    t->clk = 0;
+    t->eval();
+    return got;
+}
+
 }  // extern "C"

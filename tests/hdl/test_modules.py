@@ -186,3 +186,19 @@ def test_a_full_order_queue_holds_the_commands_back():
                          len(reqs), rng, slow_host=0.9)
     res = [r.decode(pk) for r, pk in zip(reqs, packets)]
     assert res[0::3] == [3] * 10 and all(r == list(proto.info_words(design)) for r in res[2::3])
+
+
+def test_a_module_takes_its_data_words_without_bubbles():
+    # a host that offers every word at once: the register in front of each module passes
+    # one word a cycle, so the module waits for none (STATUS waits 0, the model's count)
+    cfg = MachineConfig("4x4x4")
+    design = Design(cfg, 2)
+    p, timing, rng = Protocol(design), Timing(design), np.random.default_rng(8)
+    segs = random_chromosomes(cfg, 1, rng)[0]
+    words = grow(cfg, segs[None]).phenotype.words(cfg.preset.acc_bits)[0]
+    reqs = [p.module(1), p.load_genotype(segs), p.status(), p.write_phenotype(words), p.status()]
+    packets, _, _ = _run(ModuleArray(design, 2), [w for r in reqs for w in r.words], len(reqs),
+                         rng, gaps=False)
+    res = [r.decode(pk) for r, pk in zip(reqs, packets)]
+    for st, want in ((res[2], timing.load_genotype()), (res[4], timing.write_phenotype())):
+        assert st.last_waits == 0 and st.last_done - st.last_accepted == want
