@@ -9,9 +9,8 @@ the serial link, the board top and the Verilator harness take either.
   refused (``OP_ERROR << 24 | K << 8 | OP_MODULE``) and changes nothing.  Module 0 is
   selected after reset.
 - Every other command word and its data words (``hdl.protocol.data_words``) go to the
-  selected module unchanged, through a one-word register per module (so the routing adds
-  no logic before a controller's inputs: a cycle of latency, no bubbles), so each module's
-  cycle counts (its STATUS) are those of the timing model.
+  selected module unchanged and in the same cycles as they would to a lone machine, so each
+  module's cycle counts (its STATUS) are those of the timing model.
 - Responses leave in the order of the commands: a queue (``order``, ``order_depth``
   entries) records which module answers each accepted command (or that the array answers
   a MODULE itself), and its head passes that module's response packet through, up to its
@@ -84,13 +83,14 @@ class ModuleArray(wiring.Component):
         most = max(cfg.n_cells, cfg.n_inputs)
         sel = Signal(idx_bits)                       # the selected module
         left = Signal(range(most + 1))               # data words still to pass on
-        header = Signal(init=1)                      # the next word is a command word
+        header = Signal()
         op = Signal(8)
         arg = Signal(24)
         is_module = Signal()
         arg_ok = Signal()
         n_data = Signal.like(left)
         m.d.comb += [
+            header.eq(left == 0),
             op.eq(self.cmd.payload[24:32]),
             arg.eq(self.cmd.payload[:24]),
             is_module.eq(header & (op == proto.OP_MODULE)),
@@ -104,30 +104,16 @@ class ModuleArray(wiring.Component):
             with m.Default():
                 m.d.comb += n_data.eq(0)
 
-        # a header needs a free entry in the order queue; a data word only its module.  Each
-        # module takes its words through a register (``pipe_``: a valid bit with the word,
-        # full throughput), so that no routing logic lies before its controller's inputs
+        target_ready = Signal()
+        m.d.comb += target_ready.eq(Array(mach.cmd.ready for mach in self._machines)[sel])
+        # a header needs a free entry in the order queue; a data word only its module
         room = Signal()
         m.d.comb += room.eq(~header | order.w_rdy)
-        pipe_ready = []
         for k, mach in enumerate(self._machines):
-            valid = Signal(name=f"pipe{k}_valid")
-            word = Signal(proto.WORD_BITS, name=f"pipe{k}_word")
-            ready = Signal(name=f"pipe{k}_ready")
-            offer = Signal(name=f"pipe{k}_offer")
             m.d.comb += [
-                ready.eq(~valid | mach.cmd.ready),
-                offer.eq(self.cmd.valid & ~is_module & (sel == k) & room),
-                mach.cmd.valid.eq(valid),
-                mach.cmd.payload.eq(word),
+                mach.cmd.payload.eq(self.cmd.payload),
+                mach.cmd.valid.eq(self.cmd.valid & ~is_module & (sel == k) & room),
             ]
-            with m.If(offer & ready):
-                m.d.sync += [valid.eq(1), word.eq(self.cmd.payload)]
-            with m.Elif(mach.cmd.ready):
-                m.d.sync += valid.eq(0)
-            pipe_ready.append(ready)
-        target_ready = Signal()
-        m.d.comb += target_ready.eq(Array(pipe_ready)[sel])
         m.d.comb += self.cmd.ready.eq(Mux(is_module, order.w_rdy, target_ready & room))
         taken = Signal()
         m.d.comb += taken.eq(self.cmd.valid & self.cmd.ready)
@@ -144,9 +130,9 @@ class ModuleArray(wiring.Component):
                 with m.If(arg_ok):
                     m.d.sync += sel.eq(arg[:idx_bits])
             with m.Elif(header):
-                m.d.sync += [left.eq(n_data), header.eq(n_data == 0)]
+                m.d.sync += left.eq(n_data)
             with m.Else():
-                m.d.sync += [left.eq(left - 1), header.eq(left == 1)]
+                m.d.sync += left.eq(left - 1)
 
         # --- responses: the head of the order queue says whose packet comes next --------
         head = Signal(entry)
