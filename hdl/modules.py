@@ -2,7 +2,7 @@
 
 ``modules`` machines of one ``machine.Design``, each with its own memories, behind one
 command stream; the same ports as a ``Machine`` (``cmd``, ``rsp``, ``busy``, ``done``), so
-the serial link, the board top and the Verilator harness take either.
+what is built for a machine's ports (the serial link, the Verilator harness) takes either.
 
 - ``MODULE k`` (``hdl.protocol``) is answered by the array itself: the following commands
   go to module ``k`` (acknowledge ``OP_MODULE << 24 | K``); a ``k`` of ``K`` or more is
