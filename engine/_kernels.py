@@ -111,10 +111,8 @@ def burst_steps(THR, RESET, AMIN, AMAX, bufs, cur, pad, masks, offs, wire_neg, f
         nptr[k + 1] += nptr[k]
         cptr[k + 1] += cptr[k]
     u = np.zeros(BLOCK, np.int8)
-    ug = np.zeros(BLOCK, np.int16)
     nu = np.zeros(NN, np.int16)
     NI = cin_row.shape[0]
-    fv = np.zeros(BLOCK, np.int8)
     racc = np.zeros((nch, B), np.int32)
     o0 = offs[0]
     o1 = offs[1]

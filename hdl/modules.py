@@ -45,7 +45,7 @@ class ModuleArray(wiring.Component):
     """
 
     def __new__(cls, design, modules, order_depth=16, *, src_loc_at=0):
-        modules = check_int(modules, "modules", 1, proto.MAX_MODULES)
+        modules = proto.check_modules(modules)
         order_depth = check_int(order_depth, "order_depth", 2, 1024)
         machines = [Machine(design) for _ in range(modules)]     # refuses a bad design first
         self = super().__new__(cls, src_loc_at=src_loc_at + 1)

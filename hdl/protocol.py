@@ -40,6 +40,7 @@ This module is the wire format the gateware owns: opcodes, word layouts, the INF
 The host-side encoder and decoder is ``host.device.protocol``.
 """
 
+from machine.checks import check_int
 from machine.errors import ConfigError, InputError
 from machine.phenotype import word_bits
 
@@ -48,7 +49,7 @@ __all__ = [
     "OP_INFO", "OP_STATUS", "OP_LOAD_GENOTYPE", "OP_WRITE_PHENOTYPE", "OP_READ_PHENOTYPE",
     "OP_GROW", "OP_SIGNAL", "OP_READ_OUTPUTS", "OP_MODULE", "OP_ERROR", "MAX_MODULES", "OPCODES", "STATUS_WORDS",
     "INFO_WORDS", "STABLE_BIT", "GROWN_BIT", "CYCLE_BITS", "MAX_CHANNEL_CELLS", "channel_bits",
-    "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "data_words", "command_word", "split_word", "info_words",
+    "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "check_modules", "data_words", "command_word", "split_word", "info_words",
 ]
 
 
@@ -140,15 +141,18 @@ def max_channel_cells(config):
 def check_channels(config):
     """Refuse channels whose sums could overflow a 32-bit response word."""
     limit = max_channel_cells(config)
-    why = ""
-    if activity_max(config) > 1:
-        a = activity_max(config)
-        why = (f" (neuron_activity {config.neuron_activity!r}: a cell adds up to +-{a} a step, "
-               f"+-{2 * a} in the first after WRITE_PHENOTYPE)")
+    a = activity_max(config)
+    why = (f" (neuron_activity {config.neuron_activity!r}: a cell adds up to +-{a} a step, "
+           f"+-{2 * a} in the first after WRITE_PHENOTYPE)") if a > 1 else ""
     for k, ch in enumerate(config.channels):
         if len(ch) > limit:
             raise ConfigError(f"channels[{k}] has {len(ch)} cells; a channel may have at most "
                               f"{limit} so that its sum fits a 32-bit response word{why}")
+
+
+def check_modules(value, name="modules"):
+    """A module array's number of modules, ``1..MAX_MODULES`` (``ConfigError`` otherwise)."""
+    return check_int(value, name, 1, MAX_MODULES)
 
 
 def data_words(config, opcode):

@@ -15,6 +15,7 @@ from amaranth.back import verilog
 
 from machine.errors import ConfigError
 
+from . import protocol as proto
 from .machine import Machine
 
 __all__ = ["convert", "convert_serial", "DEFAULT_NAME", "SERIAL_NAME", "PORTS", "SERIAL_PORTS"]
@@ -44,7 +45,7 @@ def convert(design, name=DEFAULT_NAME, modules=1):
     """Verilog text of the machine for a ``machine.Design``; with ``modules`` above 1, of a
     ``hdl.modules.ModuleArray`` of that many machines (the same ports)."""
     _check_name(name)
-    if modules == 1:
+    if proto.check_modules(modules) == 1:
         top = Machine(design)
     else:
         from .modules import ModuleArray

@@ -19,7 +19,6 @@ import json
 import os
 import sys
 
-from machine.checks import check_int
 from machine.errors import ConfigError
 from machine.files import check_output_file, check_output_folder, write_atomic
 from machine.timing import PIPELINE_STAGES, Timing
@@ -95,8 +94,8 @@ def main(args):
     if not 0 < freq < float("inf"):
         raise ConfigError(f"freq must be a positive number of MHz, not {args.freq!r}")
     seed = parse_number(args.seed, "seed", int)
-    from hdl.protocol import MAX_MODULES
-    modules = check_int(parse_number(args.modules, "modules", int), "modules", 1, MAX_MODULES)
+    from hdl.protocol import check_modules
+    modules = check_modules(parse_number(args.modules, "modules", int))
     if args.json:
         check_output_file(args.json, "--json", error=ConfigError)
     if args.out:

@@ -207,9 +207,9 @@ class VerilatorDevice(ProtocolDevice):
     name = "verilator"
 
     def __init__(self, design, n_modules, check_timing=True, modules_per_chip=1):
-        from hdl.protocol import MAX_MODULES
+        from hdl.protocol import check_modules
         from .array import ArrayChip, ArraySlot
-        K = check_int(modules_per_chip, "modules_per_chip", 1, MAX_MODULES)
+        K = check_modules(modules_per_chip, "modules_per_chip")
         lib = _load(build_library(design, modules=K))
         if K == 1:
             transports = [VerilatorTransport(lib) for _ in range(n_modules)]
