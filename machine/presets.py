@@ -38,9 +38,9 @@ class Preset:
     reset_below: int = -8
     #: width of the signed saturating accumulator
     acc_bits: int = 5
-    #: defaults for random chromosomes
+    #: defaults for random chromosomes (cho-song's seed probability: docs/model.md)
     growth_bit_probability: float = 0.194
-    seed_probability: float = 0.05
+    seed_probability: float = 0.2
     excitatory_probability: float = 0.5
 
     def __post_init__(self):
@@ -139,7 +139,7 @@ PRESETS = {
         name="cho-song", dual_axon=True, sign_mask=False,
         growth_schedule=((True, True),), wrap_x=False, wrap_y=False,
         seed_lattice=(1, 1, 1), threshold=2, reset_below=-8, acc_bits=5,
-        growth_bit_probability=0.194, seed_probability=0.05,
+        growth_bit_probability=0.194, seed_probability=0.2,
     ),
     "codi-1bit": Preset(
         name="codi-1bit", dual_axon=False, sign_mask=True,

@@ -39,6 +39,7 @@ RESULT_OPTIONS = {
     "trials": (("episode", "trials", "trials"), TrialParams.trials),
     "selection": (("ga", "selection"), GAParams.selection),
     "tournament_size": (("ga", "tournament_size"), GAParams.tournament_size),
+    "seed_probability": (("ga", "seed_probability"), GAParams.seed_probability),
 }
 #: recorded only when not the default (GAParams.to_dict), so older run folders stay valid
 _OMITTED_WHEN_DEFAULT = {"selection", "tournament_size"}
@@ -62,6 +63,9 @@ def configure(p):
                         f"individuals, for each child) (default {GAParams.selection})")
     g.add_argument("--tournament-size", type=int, help=f"individuals per tournament "
                    f"(default {GAParams.tournament_size})")
+    g.add_argument("--seed-probability", type=float,
+                   help="probability that a random segment (generation 0, mutation) seeds a "
+                        "neuron (default the preset's: 0.2 for cho-song)")
     g.add_argument("--max-samples", type=int, help=f"sensor samples per evaluation "
                    f"(default {EpisodeParams.max_samples})")
     g.add_argument("--burst-steps", type=int, help=f"signaling steps per sensor sample "
@@ -110,7 +114,7 @@ def build_config(args):
                             trials=TrialParams(trials=v["trials"]))
     ga = GAParams(population=v["population"], mutation_rate=v["mutation_rate"],
                   crossover_rate=v["crossover_rate"], elites=v["elites"], selection=v["selection"],
-                  tournament_size=v["tournament_size"])
+                  tournament_size=v["tournament_size"], seed_probability=v["seed_probability"])
     return EvolutionConfig(episode, ga, v["world"], v["generations"], v["seed"])
 
 
@@ -125,10 +129,11 @@ def _recorded(doc, k):
 
 def _check_resume(args):
     """Options given with --resume must agree with the run's recorded configuration."""
-    stored = RunFolder(args.resume).read_config()
     given = _given(args)
     if not given:
         return
+    folder = RunFolder(args.resume)
+    stored = EvolutionConfig.from_dict(folder.read_config(), folder.file("config.json")).to_dict()
     new = build_config(args).to_dict()
     for k in given:
         try:

@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import multiprocessing
 
 import numpy as np
@@ -26,6 +26,8 @@ from machine.errors import ChromosomeError, ConfigError
 from host.device import check_device, get_backend
 from machine.design import Design
 from host.robot.episode import EpisodeParams, evaluate_trials
+from host.robot.interface import InterfaceParams
+from machine.presets import get_preset
 from host.robot.trials import check_trials
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
@@ -38,7 +40,10 @@ __all__ = ["EvolutionConfig", "robot_seed", "evaluate_chunk", "evaluate_populati
            "SerialEvaluator", "PoolEvaluator", "DaskEvaluator", "make_evaluator", "CONFIG_FORMAT"]
 
 CONFIG_FORMAT = "cbm-evolution"
-CONFIG_VERSION = 1
+#: 2: ``ga.seed_probability`` recorded (version 1 left it to the preset, whose cho-song value
+#: was then 0.05: a version-1 configuration reads as that, so old runs resume exactly)
+CONFIG_VERSION = 2
+_V1_SEED_PROBABILITY = {"cho-song": 0.05}
 
 
 @dataclass(frozen=True)
@@ -59,6 +64,9 @@ class EvolutionConfig:
             raise ConfigError(f"seed must be below 2**63, not {s!r}")
         object.__setattr__(self, "seed", s)
         check_trials(self.world, self.episode.trials)     # the start jitter must keep off the walls
+        if self.ga.seed_probability is None:              # recorded as a number, not "the preset's"
+            preset = get_preset(self.episode.interface.preset)
+            object.__setattr__(self, "ga", replace(self.ga, seed_probability=preset.seed_probability))
 
     def to_dict(self):
         return {"format": CONFIG_FORMAT, "version": CONFIG_VERSION,
@@ -71,11 +79,15 @@ class EvolutionConfig:
         if not isinstance(d, dict) or d.get("format") != CONFIG_FORMAT:
             raise ConfigError(f"{source} is not an evolution configuration")
         v = d.get("version")
-        if not isinstance(v, int) or isinstance(v, bool) or v != CONFIG_VERSION:
+        if not isinstance(v, int) or isinstance(v, bool) or v not in (1, CONFIG_VERSION):
             raise ConfigError(f"{source}: unsupported configuration version {v!r}")
         missing = [k for k in ("episode", "ga", "world", "generations", "seed") if k not in d]
         if missing:
             raise ConfigError(f"{source} lacks {missing[0]!r}")
+        if v == 1 and isinstance(d["ga"], dict) and isinstance(d["episode"], dict):
+            preset = (d["episode"].get("interface") or {}).get("preset", InterfaceParams.preset)
+            if "seed_probability" not in d["ga"] and preset in _V1_SEED_PROBABILITY:
+                d = {**d, "ga": {**d["ga"], "seed_probability": _V1_SEED_PROBABILITY[preset]}}
         world = World.from_dict(d["world"], f"{source} world")
         try:
             return cls(EpisodeParams.from_dict(d["episode"]), GAParams.from_dict(d["ga"]),
@@ -256,8 +268,9 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     elif config is None:
         raise ConfigError("run_evolution needs a configuration or resume=True")
     cfg = config.machine_config
-    doc = config.to_dict()
-    digest = config_digest(doc)
+    if not resume:
+        doc = config.to_dict()
+    digest = config_digest(doc)              # on resume: of config.json as written (any version)
     shape = (config.ga.population, cfg.n_cells)
     check_device(device)                     # refuse an unknown device or lane count before any work
     if lanes is not None:

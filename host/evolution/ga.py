@@ -3,7 +3,8 @@
 One generation: rank the population by fitness; the better half are the parents; the new
 population is the parents copied to fill the population; random pairs exchange their
 tails by one-point crossover at a segment boundary (the same cut in both, so lengths
-stay equal); mutation replaces whole segments by fresh random ones.  ``selection
+stay equal); mutation replaces whole segments by fresh random ones (drawn like generation 0's, a neuron
+seed with ``seed_probability``).  ``selection
 "tournament"`` (not the paper's) instead fills the new population with the winners of
 tournaments of ``tournament_size`` individuals drawn at random from the whole population
 (ties to the first drawn): the better an individual, the more copies it gets, where the
@@ -49,6 +50,9 @@ class GAParams:
     #: winner of each of ``tournament_size`` random individuals
     selection: str = "half"
     tournament_size: int = 3
+    #: probability that a random segment (generation 0 and every mutation) seeds a neuron;
+    #: None: the preset's (``EvolutionConfig`` records the number it resolves to)
+    seed_probability: float = None
 
     def __post_init__(self):
         def bad(name, what):
@@ -67,6 +71,9 @@ class GAParams:
         if self.selection not in SELECTIONS:
             bad("selection", f"one of {', '.join(SELECTIONS)}")
         check_int(self.tournament_size, "tournament_size", 1, self.population)
+        v = self.seed_probability
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1):
+            bad("seed_probability", "a probability in [0, 1]")
 
     @property
     def n_parents(self):
@@ -90,7 +97,8 @@ def generation_rng(seed, generation, stream=0):
 
 def initial_population(config: MachineConfig, params: GAParams, seed):
     """Generation 0: random chromosomes with the preset's probabilities."""
-    return random_chromosomes(config, params.population, generation_rng(seed, 0, 1))
+    return random_chromosomes(config, params.population, generation_rng(seed, 0, 1),
+                              seed_probability=params.seed_probability)
 
 
 def _rank(fitness):
@@ -127,6 +135,6 @@ def next_generation(config: MachineConfig, params: GAParams, population, fitness
             children[b, c:] = tail
     mutate = rng.random((n_child, N)) < params.mutation_rate
     if mutate.any():
-        fresh = random_chromosomes(config, n_child, rng)
+        fresh = random_chromosomes(config, n_child, rng, seed_probability=params.seed_probability)
         children[mutate] = fresh[mutate]
     return np.concatenate([population[order[:E]], children]).astype(np.uint16)

@@ -166,6 +166,54 @@ def test_tournament_selection_is_recorded_and_resumes_exactly(tmp_path, referenc
     assert "was run with --selection tournament, not half" in _err(capsys)
 
 
+def test_the_seed_probability_is_recorded_as_a_number(tmp_path, reference_run, capsys):
+    """config.json holds the probability the run used (the preset's unless given), so a
+    later change of a preset's default cannot change what an old run folder means."""
+    assert json.loads((reference_run / "config.json").read_text())["ga"]["seed_probability"] == 0.2
+    codi = EvolutionConfig(EpisodeParams(InterfaceParams(preset="codi-1bit")))
+    assert codi.to_dict()["ga"]["seed_probability"] == 0.7
+    out = tmp_path / "dense"
+    assert cbm(["evolve", *SMALL, "--seed-probability", "0.5", "--out", str(out), "--workers", "1",
+                "--no-progress"]) == 0
+    assert json.loads((out / "config.json").read_text())["ga"]["seed_probability"] == 0.5
+    assert (out / "stats.jsonl").read_bytes() != (reference_run / "stats.jsonl").read_bytes()
+    capsys.readouterr()
+    assert cbm(["evolve", "--resume", str(out), "--seed-probability", "0.2", "--no-progress"]) == 2
+    assert "was run with --seed-probability 0.5, not 0.2" in _err(capsys)
+    assert cbm(["evolve", *SMALL, "--seed-probability", "2", "--out", str(tmp_path / "bad"),
+                "--no-progress"]) == 2
+    assert "seed_probability must be a probability in [0, 1], not 2.0" in _err(capsys)
+    assert not (tmp_path / "bad").exists()
+
+
+def _as_version_1(doc):
+    """A configuration as version 1 wrote it: no ga.seed_probability (cho-song's was 0.05)."""
+    return {**doc, "version": 1, "ga": {k: v for k, v in doc["ga"].items() if k != "seed_probability"}}
+
+
+def test_a_version_1_run_folder_reads_and_resumes_as_it_was_run(tmp_path, monkeypatch):
+    """A folder written before the seed probability was recorded continues with 0.05, the
+    cho-song value of the time, exactly as the same run at 0.05 from the start."""
+    old = small_config()
+    old = EvolutionConfig(old.episode, GAParams(population=6, seed_probability=0.05), old.world,
+                          old.generations, old.seed)
+    assert EvolutionConfig.from_dict(_as_version_1(old.to_dict())) == old
+    whole = tmp_path / "whole"
+    run_evolution(whole, old, workers=1, progress=False)
+    part = tmp_path / "part"
+    with monkeypatch.context() as m:                 # the folder as the earlier version wrote it
+        m.setattr(EvolutionConfig, "to_dict", lambda self, f=EvolutionConfig.to_dict: _as_version_1(f(self)))
+        run_evolution(part, old, workers=1, progress=False, stop_after=1)
+    assert json.loads((part / "config.json").read_text())["version"] == 1
+    assert cbm(["evolve", "--resume", str(part), "--workers", "1", "--no-progress"]) == 0
+    for f in RESULT_FILES[1:]:
+        if f == "checkpoint.npz":                    # it names its configuration's digest
+            with np.load(part / f, allow_pickle=False) as a, np.load(whole / f, allow_pickle=False) as b:
+                assert np.array_equal(a["population"], b["population"])
+        else:
+            assert (part / f).read_bytes() == (whole / f).read_bytes(), f
+
+
 def test_corrupt_checkpoint_is_refused_and_kept(tmp_path, capsys):
     out = tmp_path / "run"
     run_evolution(out, small_config(), workers=1, progress=False, stop_after=1)

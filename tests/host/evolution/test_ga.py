@@ -87,13 +87,15 @@ def test_same_seed_same_generation_same_result_and_seeds_differ():
     (dict(selection="roulette"), r"^selection must be one of half, tournament, not 'roulette'$"),
     (dict(population=10, tournament_size=11), r"^tournament_size must be an integer in 1..10, not 11$"),
     (dict(tournament_size=0), r"^tournament_size must be an integer in 1..100, not 0$"),
+    (dict(seed_probability=1.5), r"^seed_probability must be a probability in \[0, 1\], not 1.5$"),
+    (dict(seed_probability="0.2"), r"^seed_probability must be a probability in \[0, 1\], not '0.2'$"),
 ])
 def test_bad_parameters_are_named(kw, msg):
     with pytest.raises(ConfigError, match=msg):
         GAParams(**kw)
 
 
-@pytest.mark.parametrize("field", ["mutation_rate", "crossover_rate", "parent_fraction"])
+@pytest.mark.parametrize("field", ["mutation_rate", "crossover_rate", "parent_fraction", "seed_probability"])
 def test_a_boolean_is_not_a_probability(field):
     # false and true in a config.json used to run as 0 and 1
     with pytest.raises(ConfigError, match=field):
@@ -138,3 +140,19 @@ def test_the_papers_selection_is_not_recorded_so_older_runs_stay_the_same():
     t = GAParams(selection="tournament", tournament_size=4)
     assert t.to_dict()["selection"] == "tournament" and t.to_dict()["tournament_size"] == 4
     assert GAParams.from_dict(t.to_dict()) == t and GAParams.from_dict(GAParams().to_dict()) == GAParams()
+
+
+def _ns_fraction(pop):
+    return float(((np.asarray(pop) >> 6) & 1).mean())      # bit 6: the neuron seed (NS)
+
+
+@pytest.mark.parametrize("p", [0.0, 0.2, 1.0])
+def test_generation_0_and_mutation_seed_neurons_with_the_gas_probability(p):
+    """Both sources of random segments follow ``seed_probability``; None is the preset's."""
+    pop = initial_population(CFG, GAParams(population=50, seed_probability=p), 3)
+    assert abs(_ns_fraction(pop) - p) < 0.03
+    mutated = next_generation(CFG, GAParams(population=50, crossover_rate=0, mutation_rate=1.0, elites=0,
+                                            seed_probability=p), np.zeros((50, 64), np.uint16), np.zeros(50), 3, 0)
+    assert abs(_ns_fraction(mutated) - p) < 0.03
+    preset = initial_population(CFG, GAParams(population=50), 3)
+    assert abs(_ns_fraction(preset) - CFG.preset.seed_probability) < 0.03

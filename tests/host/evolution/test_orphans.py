@@ -68,7 +68,7 @@ def test_pool_workers_end_with_their_killed_parent(tmp_path, sig):
         proc.wait(timeout=10)
         t0 = time.monotonic()
         left = workers + tracker
-        while left and time.monotonic() - t0 < 5:
+        while left and time.monotonic() - t0 < 60:   # a deadline for a loaded machine, not a timing
             time.sleep(0.1)
             left = [p for p in left if _stat(p) is not None]
         assert left == [], f"still running {time.monotonic() - t0:.1f} s after the parent: " \

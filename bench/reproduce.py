@@ -1,0 +1,152 @@
+"""The reproduction table of docs/results.md: ``cbm evolve`` over several seeds, then, for
+each run, the generation of its first lap, the generation from which the best stayed at 1,
+and its last generation's best replayed on fresh trials with its sensors and blinded.
+
+Each seed runs in ``OUT/seed-S`` exactly as ``cbm evolve --seed S --out OUT/seed-S``
+(with the extra ``cbm evolve`` options given after ``--``); a folder that already holds a
+finished run is summarised without running it again, so the table of a long sweep can be
+printed again at no cost.  "Fresh" trials are trial numbers from 1,000,000 (start poses
+and noise the evolution never used; ``sensing_check``); blinded, every sensor reads "far".
+The targets are issue 11's: the final best laps at least 70 % of fresh trials sighted and
+at most 10 % blind in at least 8 of 10 runs, and the median first lap no later than
+generation 23.  Prints one markdown row per run; the last line is a JSON object.
+
+    python bench/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [-- EVOLVE OPTIONS]
+"""
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+
+# the repository first: bench/emulator.py would otherwise shadow the ``emulator`` package
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from host.commands.cli import main as cbm  # noqa: E402
+from host.evolution.experiment import EvolutionConfig, sensing_check  # noqa: E402
+from host.evolution.runfolder import RunFolder  # noqa: E402
+from machine.chromosome import Chromosome  # noqa: E402
+
+SIGHTED_TARGET, BLIND_TARGET, RUNS_TARGET, FIRST_LAP_TARGET = 0.7, 0.1, 0.8, 23
+
+
+def parse_seeds(text):
+    """``"0-9"``, ``"3"`` or ``"0,2,5-7"`` -> a sorted list of distinct seeds."""
+    seeds = set()
+    for part in text.split(","):
+        a, dash, b = (x.strip() for x in part.partition("-"))
+        b = b if dash else a
+        if not (a.isdigit() and b.isdigit()) or int(b) < int(a):
+            raise ValueError(f"--seeds: {part!r} is not a seed or a range A-B")
+        seeds.update(range(int(a), int(b) + 1))
+    return sorted(seeds)
+
+
+def finished(folder):
+    """True if ``folder`` holds a run with every generation and its end files; False if it
+    holds nothing; a ValueError for a run that was stopped part way."""
+    if not os.path.exists(os.path.join(folder, "config.json")):
+        if os.path.exists(folder) and os.listdir(folder):
+            raise ValueError(f"{folder} is not a run folder: remove it or choose another --out")
+        return False
+    rf = RunFolder(folder)
+    with open(rf.file("config.json")) as f:
+        gens = EvolutionConfig.from_dict(json.load(f)).generations
+    if len(rf.read_stats()) != gens or not os.path.exists(rf.file("best.json")):
+        raise ValueError(f"{folder} holds an unfinished run: continue it with "
+                         f"cbm evolve --resume {folder}, or remove it")
+    return True
+
+
+def summarise(folder, fresh):
+    """One run's reproduction figures."""
+    rf = RunFolder(folder)
+    with open(rf.file("config.json")) as f:
+        cfg = EvolutionConfig.from_dict(json.load(f))
+    rows = rf.read_stats()
+    hit = [r["best"] >= 1.0 for r in rows]
+    first = next((r["generation"] for r, h in zip(rows, hit) if h), None)
+    stable = None
+    if hit[-1]:
+        k = len(hit) - 1
+        while k > 0 and hit[k - 1]:
+            k -= 1
+        stable = rows[k]["generation"]
+    last = rows[-1]
+    chrom = Chromosome.load(rf.best_path(last["generation"]))
+    sighted, blind = sensing_check(cfg, chrom.segments, last["generation"], last["best_index"],
+                                   trials=fresh)
+    return {"seed": cfg.seed, "first_lap": first, "stable_from": stable,
+            "best_last": round(last["best"], 3), "lapping_last": last["laps"],
+            "sighted": sighted, "blind": blind,
+            "evaluation_s": round(sum(t["seconds"] for t in rf.read_stats("timing.jsonl")), 1),
+            "line": "".join("#" if h else "." for h in hit)}
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    extra = argv[argv.index("--") + 1:] if "--" in argv else []
+    ours = argv[:argv.index("--")] if "--" in argv else argv
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0-9", help="seeds to run: 0-9, 3 or 0,2,5-7 (default 0-9)")
+    ap.add_argument("--out", default=os.path.join("runs", "reproduce"),
+                    help="folder of the run folders seed-S (default runs/reproduce)")
+    ap.add_argument("--workers", type=int, default=2, help="cbm evolve --workers (default 2)")
+    ap.add_argument("--fresh", type=int, default=20, help="fresh trials of each last best (default 20)")
+    args = ap.parse_args(ours)
+    for opt in ("--seed", "--out", "--resume", "--workers"):
+        if any(a == opt or a.startswith(opt + "=") for a in extra):
+            print(f"reproduce: error: {opt} is set by this script, not after --", file=sys.stderr)
+            return 2
+    try:
+        seeds = parse_seeds(args.seeds)
+        if args.fresh < 1:
+            raise ValueError(f"--fresh must be at least 1, not {args.fresh}")
+        folders = {s: os.path.join(args.out, f"seed-{s}") for s in seeds}
+        done = {s: finished(f) for s, f in folders.items()}      # every folder checked first
+    except ValueError as e:
+        print(f"reproduce: error: {e}", file=sys.stderr)
+        return 2
+    wall = {}
+    for s in seeds:
+        if done[s]:
+            print(f"seed {s}: {folders[s]} holds a finished run, summarised as it is", flush=True)
+            continue
+        print(f"seed {s}: cbm evolve --seed {s} --out {folders[s]} --workers {args.workers} "
+              f"{' '.join(extra)}", flush=True)
+        t = time.perf_counter()
+        rc = cbm(["evolve", "--seed", str(s), "--out", folders[s], "--workers", str(args.workers),
+                  "--no-progress", *extra])
+        if rc:
+            print(f"reproduce: error: cbm evolve for seed {s} exited with status {rc}", file=sys.stderr)
+            return rc
+        wall[s] = round(time.perf_counter() - t, 1)
+    runs = []
+    print("| seed | first lap | best ≥ 1 to the end | best fitness, last generation | lapping all "
+          "trials, last generation | wall time (s) | last best: fresh laps sighted | blind | "
+          "best ≥ 1 per generation |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for s in seeds:
+        r = summarise(folders[s], args.fresh)
+        r["wall_s"] = wall.get(s)
+        runs.append(r)
+        print(f"| {s} | {r['first_lap'] if r['first_lap'] is not None else '—'} | "
+              f"{'yes, from %d' % r['stable_from'] if r['stable_from'] is not None else 'no'} | "
+              f"{r['best_last']:.3f} | {r['lapping_last']} | "
+              f"{r['wall_s'] if r['wall_s'] is not None else '—'} | {r['sighted']:.0%} | "
+              f"{r['blind']:.0%} | `{r['line']}` |", flush=True)
+    meet = sum(r["sighted"] >= SIGHTED_TARGET and r["blind"] <= BLIND_TARGET for r in runs)
+    firsts = [r["first_lap"] if r["first_lap"] is not None else float("inf") for r in runs]
+    median_first = statistics.median_low(firsts)
+    print(json.dumps({"seeds": seeds, "extra": extra, "fresh_trials": args.fresh,
+                      "runs_meeting_target": meet, "runs": len(runs),
+                      "median_first_lap": None if median_first == float("inf") else median_first,
+                      "targets_met": meet >= RUNS_TARGET * len(runs) and median_first <= FIRST_LAP_TARGET,
+                      "per_run": runs}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""bench/reproduce.py: seeds parsed, bad input refused before anything runs, and the
+summary of a real (tiny) run read back from its run folder."""
+
+import importlib.util
+import json
+import os
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+_spec = importlib.util.spec_from_file_location(
+    "bench_reproduce", os.path.join(HERE, "..", "..", "bench", "reproduce.py"))
+reproduce = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(reproduce)
+
+TINY = ["--", "--population", "4", "--generations", "2", "--max-samples", "40"]
+
+
+@pytest.mark.parametrize("text, seeds", [("0-9", list(range(10))), ("3", [3]), ("5-7,0,6", [0, 5, 6, 7])])
+def test_seeds(text, seeds):
+    assert reproduce.parse_seeds(text) == seeds
+
+
+@pytest.mark.parametrize("text", ["", "a", "3-1", "1-", "-2"])
+def test_bad_seeds(text):
+    with pytest.raises(ValueError, match="--seeds"):
+        reproduce.parse_seeds(text)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seeds", "x"], "--seeds: 'x' is not a seed"),
+    (["--fresh", "0"], "--fresh must be at least 1, not 0"),
+    (["--", "--seed", "3"], "--seed is set by this script"),
+])
+def test_bad_input_writes_nothing(tmp_path, capsys, argv, message):
+    out = tmp_path / "runs"
+    assert reproduce.main(["--out", str(out), *argv]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_an_unfinished_run_is_refused_before_any_other_runs(tmp_path, capsys):
+    out = tmp_path / "runs"
+    (out / "seed-1").mkdir(parents=True)
+    (out / "seed-1" / "stray.txt").write_text("x")
+    assert reproduce.main(["--out", str(out), "--seeds", "0-1", *TINY]) == 2
+    assert "seed-1 is not a run folder" in capsys.readouterr().err
+    assert sorted(os.listdir(out)) == ["seed-1"]            # seed 0 was not started
+
+
+def test_a_tiny_sweep_is_summarised_from_its_run_folders(tmp_path, capsys):
+    out = tmp_path / "runs"
+    assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "2", *TINY]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(lines[-1])
+    run, = summary["per_run"]
+    rows = [json.loads(x) for x in (out / "seed-0" / "stats.jsonl").read_text().splitlines()]
+    assert len(rows) == 2 and run["seed"] == 0
+    assert run["best_last"] == round(rows[-1]["best"], 3)
+    assert run["line"] == "".join("#" if r["best"] >= 1 else "." for r in rows)
+    assert run["wall_s"] > 0 and summary["runs"] == 1
+    # run again: the finished folder is summarised as it is, with the same figures
+    assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "2", *TINY]) == 0
+    again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["per_run"][0]
+    assert again["wall_s"] is None
+    assert {k: v for k, v in again.items() if k != "wall_s"} == {k: v for k, v in run.items() if k != "wall_s"}
