@@ -112,7 +112,10 @@ def bench(preset, size, batch, steps, repeats, golden=True, seed=0):
     face = [(0, y, z) for z in range(Z) for y in range(Y)]
     top = [(x, y, Z - 1) for y in range(Y) for x in range(X)]
     cfg = cfg.replace(input_cells=face, channels=[top])
-    segs = random_chromosomes(cfg, batch, np.random.default_rng(seed))
+    # a fixed workload: cho-song at the seed probability of the published figures (0.05, its
+    # default until docs/results.md measured 0.2), codi-1bit at its preset's (ATR) value
+    p = 0.05 if cfg.preset.name == "cho-song" else None
+    segs = random_chromosomes(cfg, batch, np.random.default_rng(seed), seed_probability=p)
     drives = np.ones((batch, cfg.n_inputs), np.int64)
     res, activity = _check_identical(cfg, segs, drives, steps)
     N = cfg.n_cells

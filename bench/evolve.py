@@ -13,8 +13,8 @@ end to end, run-folder writing and final figures included (``--quick``: 3 genera
 the 30-generation time projected from them), and so is the experiment with the settings it
 had before the sensing evaluation (``earlier_experiment_wall_s``, always 30 generations:
 the ``square`` world, one trial from its start pose, neuron outputs that only fire, 4000
-samples, the real Khepera's 4 mm samples and 53 mm wheel base; the motor noise is Michel's
-now).  The last line printed is a JSON object.
+samples, the real Khepera's 4 mm samples and 53 mm wheel base, every pair crossing, neuron
+seeds with probability 0.05; the motor noise is Michel's now).  The last line printed is a JSON object.
 
     python bench/evolve.py [--quick] [--workers 2]
 """
@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 
 from host.evolution.experiment import (EvolutionConfig, evaluate_population, run_evolution, # noqa: E402
                                        SerialEvaluator)
-from host.evolution.ga import initial_population  # noqa: E402
+from host.evolution.ga import GAParams, initial_population  # noqa: E402
 from host.robot.episode import EpisodeParams  # noqa: E402
 from host.robot.interface import InterfaceParams  # noqa: E402
 from host.robot.khepera import RobotParams  # noqa: E402
@@ -52,7 +52,8 @@ def _earlier(seed):
     """The default experiment as it was before the sensing evaluation (see the docstring)."""
     ep = EpisodeParams(InterfaceParams(neuron_activity="fired"), RobotParams(speed_unit=8.0, wheel_base=53.0),
                        4000, TrialParams(1, 0.0, 0.0, 0.0))
-    return EvolutionConfig(ep, world="square", generations=30, seed=seed)
+    return EvolutionConfig(ep, GAParams(crossover_rate=1.0, seed_probability=0.05), world="square",
+                           generations=30, seed=seed)
 
 
 def _timed_run(cfg, workers):

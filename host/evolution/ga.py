@@ -40,8 +40,8 @@ class GAParams:
     population: int = 100
     #: fraction of the population (best first) that becomes parents: the paper's "better half"
     parent_fraction: float = 0.5
-    #: probability that a pair exchanges tails
-    crossover_rate: float = 1.0
+    #: probability that a pair exchanges tails (the paper gives none; docs/evolution.md)
+    crossover_rate: float = 0.5
     #: per-segment probability of being replaced by a random segment
     mutation_rate: float = 0.002
     #: best individuals copied unchanged into the next generation
