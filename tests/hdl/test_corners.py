@@ -20,7 +20,7 @@ from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design, MachineConfig, Phenotype, random_chromosomes
 from machine.phenotype import AXON
 
-from gateware_check import slow_transaction
+from gateware_check import chromosomes_for, slow_transaction
 
 
 def _grow_on_machine(cfg, lanes, segs):
@@ -58,7 +58,7 @@ def test_a_change_only_the_last_word_makes_counts(lanes):
 def test_odd_lane_counts_with_the_seed_lattice(size, lanes):
     cfg = MachineConfig(size, "codi-1bit", max_growth_ticks=1)
     rng = np.random.default_rng(sum(size) * lanes)
-    segs = random_chromosomes(cfg, 1, rng)[0] | (1 << 6)          # NS everywhere
+    segs = chromosomes_for(cfg, 1, rng)[0] | (1 << 6)          # NS everywhere
     _, _, _, history = reference_grow(cfg.replace(max_growth_ticks=256), segs[None])
     want = history[0].words()[0]
     X, Y, Z = size
@@ -106,7 +106,7 @@ def test_the_first_and_last_cell_of_every_wrapped_row(size, lanes):
     sig = rng.integers(0, 2, N)
     pheno = Phenotype(np.full((1, N), AXON, np.uint8), gate[None].astype(np.uint8),
                       np.zeros((1, N), np.int8), sig[None].astype(np.int8))
-    segs = random_chromosomes(cfg, 1, rng)
+    segs = chromosomes_for(cfg, 1, rng)
     mach = Machine(Design(cfg, lanes))
     got = []
 

@@ -207,7 +207,7 @@ def test_the_channel_bound_holds_the_golden_models_first_step_after_a_written_si
     X, Y, _ = cfg.size
     first, later = 0, 0
     for _ in range(24):
-        segs = random_chromosomes(cfg, 1, rng)
+        segs = chromosomes_for(cfg, 1, rng)
         ph = grow(cfg, segs).phenotype
         ph.sig[...] = np.where(rng.random(ph.sig.shape) < 0.8, -2, 1)
         neurons = [(int(i % X), int(i // X % Y), int(i // (X * Y)))

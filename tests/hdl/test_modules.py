@@ -16,9 +16,9 @@ from hdl import protocol as proto
 from hdl.modules import ModuleArray
 from host.device.protocol import Protocol
 from machine import Design, MachineConfig
-from machine.chromosome import random_chromosomes
 from machine.errors import ConfigError
 from machine.timing import Timing
+from gateware_check import chromosomes_for
 
 
 def _run(array, words, n_packets, rng, gaps=True, max_cycles=30_000, slow_host=0.25):
@@ -74,7 +74,7 @@ def test_three_modules_overlap_and_each_matches_the_golden_model(preset, lanes):
     K = 3
     array = ModuleArray(design, K)
     p, timing, rng = Protocol(design), Timing(design), np.random.default_rng(11)
-    segs = random_chromosomes(cfg, K, rng)
+    segs = chromosomes_for(cfg, K, rng)
     drives = rng.integers(0, cfg.drive_max + 1, (K, cfg.n_inputs))
     steps = [7, 5, 6]
     reqs = []                                        # (module or None, request)
@@ -147,7 +147,7 @@ def test_one_module_is_a_machine_with_module_zero():
     cfg = MachineConfig("4x4x4")
     design = Design(cfg, 2)
     p, rng = Protocol(design), np.random.default_rng(4)
-    segs = random_chromosomes(cfg, 1, rng)[0]
+    segs = chromosomes_for(cfg, 1, rng)[0]
     reqs = [p.load_genotype(segs), p.grow(), p.module(0), p.read_phenotype()]
     packets, _, _ = _run(ModuleArray(design, 1), [w for r in reqs for w in r.words], 4, rng)
     res = [r.decode(pk) for r, pk in zip(reqs, packets)]
@@ -194,7 +194,7 @@ def test_a_module_takes_its_data_words_without_bubbles():
     cfg = MachineConfig("4x4x4")
     design = Design(cfg, 2)
     p, timing, rng = Protocol(design), Timing(design), np.random.default_rng(8)
-    segs = random_chromosomes(cfg, 1, rng)[0]
+    segs = chromosomes_for(cfg, 1, rng)[0]
     words = grow(cfg, segs[None]).phenotype.words(cfg.preset.acc_bits)[0]
     reqs = [p.module(1), p.load_genotype(segs), p.status(), p.write_phenotype(words), p.status()]
     packets, _, _ = _run(ModuleArray(design, 2), [w for r in reqs for w in r.words], len(reqs),

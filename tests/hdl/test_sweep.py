@@ -18,6 +18,7 @@ from hdl.machine import Machine
 from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design
 from machine.timing import PIPELINE_STAGES
+from gateware_check import chromosomes_for
 
 GEOMETRIES = [
     ((4, 3, 2), "cho-song", 1),
@@ -50,7 +51,7 @@ def test_signal_passes_from_random_states(size, preset, lanes):
     cases = []
     for _ in range(2):
         pheno = random_phenotype(cfg, rng)
-        segs = random_chromosomes(cfg, 1, rng)
+        segs = chromosomes_for(cfg, 1, rng)
         drives = [rng.integers(0, 16, cfg.n_cells) for _ in range(3)]
         cases.append((pheno, segs, drives))
     errors = []

@@ -172,12 +172,24 @@ def _peek_geno(ctx, mach):
     return out
 
 
+#: cho-song's neuron seed probability before docs/results.md measured 0.2 for the robot
+#: experiment: the gateware tests (and bench/mutations.py's check that they catch planted
+#: bugs) were validated on modules drawn with it, so a preset carrying cho-song's default
+#: draws with this value here and the tests keep their workload
+VALIDATED_SEED_PROBABILITY = 0.05
+
+
+def _seed_probability(cfg):
+    p = cfg.preset.seed_probability
+    return VALIDATED_SEED_PROBABILITY if p == get_preset("cho-song").seed_probability else p
+
+
 def chromosomes_for(cfg, n, rng, dense=False):
     """Random chromosomes; ``dense``: more seeds and growth bits (busier phenotypes)."""
-    kw = {}
+    p = _seed_probability(cfg)
+    kw = dict(seed_probability=p)
     if dense:
-        kw = dict(seed_probability=min(1.0, cfg.preset.seed_probability * 3 + 0.1),
-                  growth_bit_probability=0.3)
+        kw = dict(seed_probability=min(1.0, p * 3 + 0.1), growth_bit_probability=0.3)
     return random_chromosomes(cfg, n, rng, **kw)
 
 

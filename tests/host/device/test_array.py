@@ -13,6 +13,7 @@ from host.robot.episode import EpisodeParams, evaluate
 from host.robot.interface import BrainInterface, InterfaceParams
 from machine import Design, MachineConfig, random_chromosomes
 from machine.errors import ConfigError
+from gateware_check import chromosomes_for
 
 IFACE = InterfaceParams(size=(5, 5, 5), region_sizes=(1, 2, 3), burst_steps=8)
 PARAMS = EpisodeParams(interface=IFACE, max_samples=200)
@@ -39,7 +40,7 @@ def test_the_modules_of_a_chip_overlap_and_match_the_golden_model():
     cfg = MachineConfig("4x4x4")
     design = Design(cfg, 2)
     rng = np.random.default_rng(2)
-    segs = random_chromosomes(cfg, 3, rng)
+    segs = chromosomes_for(cfg, 3, rng)
     drives = rng.integers(0, cfg.drive_max + 1, (3, cfg.n_inputs))
     emu = EmulatorDevice(design, 3)
     arr = VerilatorDevice(design, 3, modules_per_chip=3)          # timing checked per module
