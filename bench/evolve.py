@@ -3,7 +3,9 @@ default experiment's wall time.
 
 One *sample* is one robot's sense -> drives -> one signaling burst -> motors -> move ->
 fitness.  The fixed workload is generation 0 of the default experiment (100 random
-chromosomes, seed 0, default world and parameters) evaluated in this process, first
+chromosomes, seed 0, default world and parameters) with its chromosomes drawn at the seed
+probability of issue 10's target (0.05; today's default, 0.2, is measured beside it as
+``default_*``: denser modules cost the engine more per sample), evaluated in this process, first
 compiled (the engine device and the compiled robot loop: ``samples_per_s``, warm JIT
 cache), then by the references (the numpy golden model and the numpy/pymunk robot loop:
 ``golden_samples_per_s``) in the same run; both must give the same results, and
@@ -72,15 +74,16 @@ def _timed_workload(cfg, pop, device, repeats):
     return statistics.median(times), res
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="3 repeats and a 3-generation experiment")
-    ap.add_argument("--workers", type=int, default=2)
-    args = ap.parse_args(argv)
-    cfg = EvolutionConfig()
+#: the fixed workload's neuron seed probability: cho-song's default when issue 10 set the
+#: speedup target on this workload (today's default, 0.2, is measured beside it)
+FIXED_SEED_PROBABILITY = 0.05
+
+
+def _compare(cfg, repeats, name):
+    """Generation 0 of ``cfg`` on the engine and on the references: (evaluations, samples,
+    engine seconds, golden seconds); the two must agree exactly."""
     pop = initial_population(cfg.machine_config, cfg.ga, cfg.seed)
     P = pop.shape[0]
-    repeats = 3 if args.quick else 5
     evaluate_population(cfg, pop[:2], 0, SerialEvaluator(), "engine")      # compile / load the JIT cache
     t_engine, res = _timed_workload(cfg, pop, "engine", repeats)
     t_golden, ref = _timed_workload(_reference(cfg), pop, "emulator", max(1, repeats - 2))
@@ -88,9 +91,23 @@ def main(argv=None):
         if not np.array_equal(res[key], ref[key]):
             raise SystemExit(f"the engine's {key} differ from the golden model's: not benchmarking")
     samples = int(res["samples"].sum())
-    print(f"fixed workload: {P} evaluations, {samples} robot samples (identical on both)")
+    print(f"{name}: {P} evaluations, {samples} robot samples (identical on both)")
     print(f"  engine: {t_engine:.2f} s = {samples / t_engine:,.0f} samples/s, {P / t_engine:.1f} evaluations/s")
     print(f"  golden: {t_golden:.2f} s = {samples / t_golden:,.0f} samples/s; speedup {t_golden / t_engine:.1f}x")
+    return P, samples, t_engine, t_golden
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="3 repeats and a 3-generation experiment")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    cfg = EvolutionConfig()
+    repeats = 3 if args.quick else 5
+    fixed = EvolutionConfig(ga=GAParams(seed_probability=FIXED_SEED_PROBABILITY))
+    P, samples, t_engine, t_golden = _compare(fixed, repeats, "fixed workload (seed probability 0.05)")
+    _, d_samples, d_engine, d_golden = _compare(cfg, repeats, "today's generation 0 (seed probability "
+                                                f"{cfg.ga.seed_probability})")
     gens = 3 if args.quick else cfg.generations
     wall, rows = _timed_run(EvolutionConfig(cfg.episode, cfg.ga, cfg.world, gens, cfg.seed), args.workers)
     projected = wall / gens * cfg.generations
@@ -104,6 +121,9 @@ def main(argv=None):
           f"(best fitness {early_rows[-1]['best']:.3f})")
     print(json.dumps({"samples_per_s": round(samples / t_engine), "golden_samples_per_s": round(samples / t_golden),
                       "speedup": round(t_golden / t_engine, 2), "evaluations_per_s": round(P / t_engine, 2),
+                      "default_samples_per_s": round(d_samples / d_engine),
+                      "default_golden_samples_per_s": round(d_samples / d_golden),
+                      "default_speedup": round(d_golden / d_engine, 2),
                       "experiment_generations": gens, "experiment_wall_s": round(wall, 2),
                       "experiment_wall_s_30_generations": round(projected, 1),
                       "earlier_experiment_wall_s": round(early_wall, 2), "workers": args.workers}))
