@@ -52,8 +52,7 @@ def finished(folder):
             raise ValueError(f"{folder} is not a run folder: remove it or choose another --out")
         return False
     rf = RunFolder(folder)
-    with open(rf.file("config.json")) as f:
-        gens = EvolutionConfig.from_dict(json.load(f)).generations
+    gens = EvolutionConfig.from_dict(rf.read_config(), rf.file("config.json")).generations
     if len(rf.read_stats()) != gens or not os.path.exists(rf.file("best.json")):
         raise ValueError(f"{folder} holds an unfinished run: continue it with "
                          f"cbm evolve --resume {folder}, or remove it")
@@ -63,8 +62,7 @@ def finished(folder):
 def summarise(folder, fresh):
     """One run's reproduction figures."""
     rf = RunFolder(folder)
-    with open(rf.file("config.json")) as f:
-        cfg = EvolutionConfig.from_dict(json.load(f))
+    cfg = EvolutionConfig.from_dict(rf.read_config(), rf.file("config.json"))
     rows = rf.read_stats()
     hit = [r["best"] >= 1.0 for r in rows]
     first = next((r["generation"] for r, h in zip(rows, hit) if h), None)

@@ -3,10 +3,9 @@
 One generation: rank the population by fitness; the better half are the parents; the new
 population is the parents copied to fill the population; random pairs exchange their
 tails by one-point crossover at a segment boundary (the same cut in both, so lengths
-stay equal); mutation replaces whole segments by fresh random ones (drawn like generation 0's, a neuron
-seed with ``seed_probability``).  ``selection
-"tournament"`` (not the paper's) instead fills the new population with the winners of
-tournaments of ``tournament_size`` individuals drawn at random from the whole population
+stay equal); mutation replaces whole segments by fresh random ones (drawn like generation
+0's, a neuron seed with ``seed_probability``).  ``selection "tournament"`` (not the
+paper's) instead fills the new population with the winners of tournaments of ``tournament_size`` individuals drawn at random from the whole population
 (ties to the first drawn): the better an individual, the more copies it gets, where the
 better half gives each parent the same number of copies (docs/results.md: that difference
 decides whether most runs find a lap).  With elitism the best
@@ -96,7 +95,8 @@ def generation_rng(seed, generation, stream=0):
 
 
 def initial_population(config: MachineConfig, params: GAParams, seed):
-    """Generation 0: random chromosomes with the preset's probabilities."""
+    """Generation 0: random chromosomes with the preset's probabilities, the neuron seed's
+    from ``params.seed_probability`` (None: the preset's)."""
     return random_chromosomes(config, params.population, generation_rng(seed, 0, 1),
                               seed_probability=params.seed_probability)
 
