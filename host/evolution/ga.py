@@ -5,8 +5,9 @@ population is the parents copied to fill the population; random pairs exchange t
 tails by one-point crossover at a segment boundary (the same cut in both, so lengths
 stay equal); mutation replaces whole segments by fresh random ones (drawn like generation
 0's, a neuron seed with ``seed_probability``).  ``selection "tournament"`` (not the
-paper's) instead fills the new population with the winners of tournaments of ``tournament_size`` individuals drawn at random from the whole population
-(ties to the first drawn): the better an individual, the more copies it gets, where the
+paper's) instead fills the new population with the winners of tournaments of
+``tournament_size`` individuals drawn at random from the whole population (ties to the
+first drawn): the better an individual, the more copies it gets, where the
 better half gives each parent the same number of copies (docs/results.md: that difference
 decides whether most runs find a lap).  With elitism the best
 ``elites`` individuals pass unchanged (they are still re-evaluated, with fresh sensor noise,
