@@ -4,8 +4,9 @@ default experiment's wall time.
 One *sample* is one robot's sense -> drives -> one signaling burst -> motors -> move ->
 fitness.  The fixed workload is generation 0 of the default experiment (100 random
 chromosomes, seed 0, default world and parameters) with its chromosomes drawn at the seed
-probability of issue 10's target (0.05; today's default, 0.2, is measured beside it as
-``default_*``: denser modules cost the engine more per sample), evaluated in this process, first
+probability of issue 10's target and its 2 x 2 output squares (0.05 and 2; today's
+defaults, 0.2 and 4, are measured beside it as ``default_*``: denser modules cost the
+engine more per sample), evaluated in this process, first
 compiled (the engine device and the compiled robot loop: ``samples_per_s``, warm JIT
 cache), then by the references (the numpy golden model and the numpy/pymunk robot loop:
 ``golden_samples_per_s``) in the same run; both must give the same results, and
@@ -16,7 +17,7 @@ the 30-generation time projected from them), and so is the experiment with the s
 had before the sensing evaluation (``earlier_experiment_wall_s``, always 30 generations:
 the ``square`` world, one trial from its start pose, neuron outputs that only fire, 4000
 samples, the real Khepera's 4 mm samples and 53 mm wheel base, every pair crossing, neuron
-seeds with probability 0.05; the motor noise is Michel's now).  The last line printed is a JSON object.
+seeds with probability 0.05, 2 x 2 output squares; the motor noise is Michel's now).  The last line printed is a JSON object.
 
     python bench/evolve.py [--quick] [--workers 2]
 """
@@ -52,7 +53,7 @@ def _reference(cfg):
 
 def _earlier(seed):
     """The default experiment as it was before the sensing evaluation (see the docstring)."""
-    ep = EpisodeParams(InterfaceParams(neuron_activity="fired"), RobotParams(speed_unit=8.0, wheel_base=53.0),
+    ep = EpisodeParams(InterfaceParams(neuron_activity="fired", output_size=2), RobotParams(speed_unit=8.0, wheel_base=53.0),
                        4000, TrialParams(1, 0.0, 0.0, 0.0))
     return EvolutionConfig(ep, GAParams(crossover_rate=1.0, seed_probability=0.05), world="square",
                            generations=30, seed=seed)
@@ -74,9 +75,9 @@ def _timed_workload(cfg, pop, device, repeats):
     return statistics.median(times), res
 
 
-#: the fixed workload's neuron seed probability: cho-song's default when issue 10 set the
-#: speedup target on this workload (today's default, 0.2, is measured beside it)
-FIXED_SEED_PROBABILITY = 0.05
+#: the fixed workload's neuron seed probability and output squares: the defaults when issue
+#: 10 set the speedup target on this workload (today's, 0.2 and 4, are measured beside it)
+FIXED_SEED_PROBABILITY, FIXED_OUTPUT_SIZE = 0.05, 2
 
 
 def _compare(cfg, repeats, name):
@@ -104,10 +105,14 @@ def main(argv=None):
     args = ap.parse_args(argv)
     cfg = EvolutionConfig()
     repeats = 3 if args.quick else 5
-    fixed = EvolutionConfig(ga=GAParams(seed_probability=FIXED_SEED_PROBABILITY))
-    P, samples, t_engine, t_golden = _compare(fixed, repeats, "fixed workload (seed probability 0.05)")
+    fixed = EvolutionConfig(EpisodeParams(InterfaceParams(output_size=FIXED_OUTPUT_SIZE)),
+                            GAParams(seed_probability=FIXED_SEED_PROBABILITY))
+    P, samples, t_engine, t_golden = _compare(fixed, repeats, "fixed workload (seed probability 0.05, "
+                                              "output squares 2 x 2)")
     _, d_samples, d_engine, d_golden = _compare(cfg, repeats, "today's generation 0 (seed probability "
-                                                f"{cfg.ga.seed_probability})")
+                                                f"{cfg.ga.seed_probability}, output squares "
+                                                f"{cfg.episode.interface.output_size} x "
+                                                f"{cfg.episode.interface.output_size})")
     gens = 3 if args.quick else cfg.generations
     wall, rows = _timed_run(EvolutionConfig(cfg.episode, cfg.ga, cfg.world, gens, cfg.seed), args.workers)
     projected = wall / gens * cfg.generations

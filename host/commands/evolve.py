@@ -32,6 +32,7 @@ RESULT_OPTIONS = {
     "elites": (("ga", "elites"), GAParams.elites),
     "max_samples": (("episode", "max_samples"), EpisodeParams.max_samples),
     "burst_steps": (("episode", "interface", "burst_steps"), InterfaceParams.burst_steps),
+    "output_size": (("episode", "interface", "output_size"), InterfaceParams.output_size),
     "size": (("episode", "interface", "size"), "8x8x8"),
     "preset": (("episode", "interface", "preset"), InterfaceParams.preset),
     "world": (("world", "name"), DEFAULT_WORLD),
@@ -70,6 +71,9 @@ def configure(p):
                    f"(default {EpisodeParams.max_samples})")
     g.add_argument("--burst-steps", type=int, help=f"signaling steps per sensor sample "
                    f"(default {InterfaceParams.burst_steps})")
+    g.add_argument("--output-size", type=int, help=f"side of each wheel's square of output cells, "
+                   f"centred on the top (left wheel) and bottom (right wheel) faces "
+                   f"(default {InterfaceParams.output_size})")
     g.add_argument("--size", help="CoDi box XxYxZ (default 8x8x8)")
     g.add_argument("--preset", choices=preset_names(), help="CoDi preset (default cho-song)")
     g.add_argument("--neuron-activity", choices=NEURON_ACTIVITIES,
@@ -109,7 +113,7 @@ def build_config(args):
         parse_size(args.size, "--size")
     v = {k: (_given(args).get(k, default)) for k, (_, default) in RESULT_OPTIONS.items()}
     iface = InterfaceParams(size=v["size"], preset=v["preset"], burst_steps=v["burst_steps"],
-                            neuron_activity=v["neuron_activity"])
+                            output_size=v["output_size"], neuron_activity=v["neuron_activity"])
     episode = EpisodeParams(interface=iface, max_samples=v["max_samples"],
                             trials=TrialParams(trials=v["trials"]))
     ga = GAParams(population=v["population"], mutation_rate=v["mutation_rate"],

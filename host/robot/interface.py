@@ -50,7 +50,9 @@ class InterfaceParams:
     region_sizes: tuple = (2, 4, 6)                  # sides of the three nested squares
     thresholds: tuple = (10, 20)                     # < t0 smallest, t0..t1 middle, > t1 largest
     drive: int = 1                                   # drive value of each driven input cell
-    output_size: int = 2                             # side of each output channel's square
+    #: side of each output channel's square; 4: with 2, 41 % of random modules have no
+    #: neuron in a wheel's square at cho-song's 0.2 (docs/robot.md)
+    output_size: int = 4
     motor_speed: int = 5                             # |motor command| in speed units
     burst_steps: int = 16                            # signaling steps per sensor sample
     max_growth_ticks: int = 256

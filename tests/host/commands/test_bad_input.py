@@ -316,6 +316,8 @@ def config_fields():
         ("episode", "interface", "preset"): st.one_of(st.text(max_size=8).filter(
             lambda t: t not in ("cho-song", "codi-1bit")), st.integers()),
         ("episode", "interface", "burst_steps"): st.one_of(st.integers(max_value=0), NOT_INT),
+        ("episode", "interface", "output_size"): st.one_of(st.integers(max_value=0), st.integers(9, 10**6),
+                                                           NOT_INT),
         ("world",): st.one_of(ANY_SCALAR, DELETE, st.just({"format": "cbm-world"})),
         ("world", "units"): _not("mm"),
     }
@@ -504,6 +506,8 @@ EVOLVE_OPTIONS = {
     "--elites": st.one_of(NEG, st.integers(4, 100).map(str), NOT_A_NUMBER),
     "--max-samples": st.one_of(st.integers(max_value=0).map(str), NOT_A_NUMBER),
     "--burst-steps": st.one_of(st.integers(max_value=0).map(str), NOT_A_NUMBER),
+    "--output-size": st.one_of(st.integers(max_value=0).map(str), st.integers(9, 10**6).map(str),
+                               NOT_A_NUMBER),
     "--size": BAD_SIZE,
     "--preset": st.text("abcxyz-", min_size=1, max_size=8).filter(
         lambda t: t not in ("cho-song", "codi-1bit") and not t.startswith("--") and t != "-"),

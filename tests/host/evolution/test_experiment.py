@@ -186,6 +186,21 @@ def test_the_seed_probability_is_recorded_as_a_number(tmp_path, reference_run, c
     assert not (tmp_path / "bad").exists()
 
 
+def test_the_output_size_is_an_option(tmp_path, reference_run, capsys):
+    """--output-size picks the output squares; it is recorded and a resume must agree."""
+    assert json.loads((reference_run / "config.json").read_text())["episode"]["interface"][
+        "output_size"] == InterfaceParams.output_size
+    out = tmp_path / "wide"
+    assert cbm(["evolve", *SMALL, "--output-size", "6", "--out", str(out), "--workers", "1",
+                "--no-progress"]) == 0
+    cfg = EvolutionConfig.from_dict(json.loads((out / "config.json").read_text()))
+    assert cfg.episode.interface.output_size == 6
+    assert set(cfg.machine_config.channels[0]) == {(x, y, 7) for x in range(1, 7) for y in range(1, 7)}
+    capsys.readouterr()
+    assert cbm(["evolve", "--resume", str(out), "--output-size", "2", "--no-progress"]) == 2
+    assert "was run with --output-size 6, not 2" in _err(capsys)
+
+
 def _as_version_1(doc):
     """A configuration as version 1 wrote it: no ga.seed_probability (cho-song's was 0.05)."""
     return {**doc, "version": 1, "ga": {k: v for k, v in doc["ga"].items() if k != "seed_probability"}}

@@ -37,8 +37,10 @@ def test_default_regions_sit_in_the_centre_of_the_four_side_faces():
 def test_output_channels_are_centred_on_top_and_bottom():
     cfg = BrainInterface().config
     assert cfg.channel_names == ("left", "right")
+    assert set(cfg.channels[0]) == {(x, y, 7) for x in range(2, 6) for y in range(2, 6)}
+    assert set(cfg.channels[1]) == {(x, y, 0) for x in range(2, 6) for y in range(2, 6)}
+    cfg = BrainInterface(InterfaceParams(output_size=2)).config
     assert set(cfg.channels[0]) == {(x, y, 7) for x in (3, 4) for y in (3, 4)}
-    assert set(cfg.channels[1]) == {(x, y, 0) for x in (3, 4) for y in (3, 4)}
     cfg = BrainInterface(InterfaceParams(output_size=1)).config
     assert cfg.channels[0] == ((3, 3, 7),)
 
