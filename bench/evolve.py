@@ -53,8 +53,8 @@ def _reference(cfg):
 
 def _earlier(seed):
     """The default experiment as it was before the sensing evaluation (see the docstring)."""
-    ep = EpisodeParams(InterfaceParams(neuron_activity="fired", output_size=2), RobotParams(speed_unit=8.0, wheel_base=53.0),
-                       4000, TrialParams(1, 0.0, 0.0, 0.0))
+    ep = EpisodeParams(InterfaceParams(neuron_activity="fired", output_size=2),
+                       RobotParams(speed_unit=8.0, wheel_base=53.0), 4000, TrialParams(1, 0.0, 0.0, 0.0))
     return EvolutionConfig(ep, GAParams(crossover_rate=1.0, seed_probability=0.05), world="square",
                            generations=30, seed=seed)
 

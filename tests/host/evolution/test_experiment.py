@@ -189,7 +189,7 @@ def test_the_seed_probability_is_recorded_as_a_number(tmp_path, reference_run, c
 def test_the_output_size_is_an_option(tmp_path, reference_run, capsys):
     """--output-size picks the output squares; it is recorded and a resume must agree."""
     assert json.loads((reference_run / "config.json").read_text())["episode"]["interface"][
-        "output_size"] == InterfaceParams.output_size
+        "output_size"] == 4                                       # the default (docs/robot.md)
     out = tmp_path / "wide"
     assert cbm(["evolve", *SMALL, "--output-size", "6", "--out", str(out), "--workers", "1",
                 "--no-progress"]) == 0
