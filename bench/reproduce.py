@@ -9,9 +9,12 @@ printed again at no cost.  "Fresh" trials are trial numbers from 1,000,000 (star
 and noise the evolution never used; ``sensing_check``); blinded, every sensor reads "far".
 The targets are issue 11's: the final best laps at least 70 % of fresh trials sighted and
 at most 10 % blind in at least 8 of 10 runs, and the median first lap no later than
-generation 23.  Prints one markdown row per run; the last line is a JSON object.
+generation 23.  ``--at G`` summarises each run as of its first G generations (the last
+best is generation G - 1's): a run's first G generations are exactly those of a run of G
+generations with the same seed, so one sweep of 50 generations gives the 30-generation
+table too.  Prints one markdown row per run; the last line is a JSON object.
 
-    python bench/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [-- EVOLVE OPTIONS]
+    python bench/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [--at G] [-- EVOLVE OPTIONS]
 """
 
 import argparse
@@ -44,9 +47,10 @@ def parse_seeds(text):
     return sorted(seeds)
 
 
-def finished(folder):
+def finished(folder, at=None):
     """True if ``folder`` holds a run with every generation and its end files; False if it
-    holds nothing; a ValueError for a run that was stopped part way."""
+    holds nothing; a ValueError for a run that was stopped part way, or that has fewer
+    generations than ``at``."""
     if not os.path.exists(os.path.join(folder, "config.json")):
         if os.path.exists(folder) and os.listdir(folder):
             raise ValueError(f"{folder} is not a run folder: remove it or choose another --out")
@@ -56,14 +60,24 @@ def finished(folder):
     if len(rf.read_stats()) != gens or not os.path.exists(rf.file("best.json")):
         raise ValueError(f"{folder} holds an unfinished run: continue it with "
                          f"cbm evolve --resume {folder}, or remove it")
+    if at is not None and at > gens:
+        raise ValueError(f"--at {at}: {folder} ran {gens} generations")
     return True
 
 
-def summarise(folder, fresh):
-    """One run's reproduction figures."""
+def _generations_to_run(extra):
+    """The ``--generations`` that ``cbm evolve`` will get from the options after ``--``."""
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--generations", default=str(EvolutionConfig.generations))
+    text = p.parse_known_args(extra)[0].generations
+    return int(text) if text.isdigit() else None        # not a count: cbm evolve refuses it
+
+
+def summarise(folder, fresh, at=None):
+    """One run's reproduction figures (as of its first ``at`` generations: all if None)."""
     rf = RunFolder(folder)
     cfg = EvolutionConfig.from_dict(rf.read_config(), rf.file("config.json"))
-    rows = rf.read_stats()
+    rows = rf.read_stats()[:at]
     hit = [r["best"] >= 1.0 for r in rows]
     first = next((r["generation"] for r, h in zip(rows, hit) if h), None)
     stable = None
@@ -79,7 +93,7 @@ def summarise(folder, fresh):
     return {"seed": cfg.seed, "first_lap": first, "stable_from": stable,
             "best_last": round(last["best"], 3), "lapping_last": last["laps"],
             "sighted": sighted, "blind": blind,
-            "evaluation_s": round(sum(t["seconds"] for t in rf.read_stats("timing.jsonl")), 1),
+            "evaluation_s": round(sum(t["seconds"] for t in rf.read_stats("timing.jsonl")[:len(rows)]), 1),
             "line": "".join("#" if h else "." for h in hit)}
 
 
@@ -93,6 +107,8 @@ def main(argv=None):
                     help="folder of the run folders seed-S (default runs/reproduce)")
     ap.add_argument("--workers", type=int, default=2, help="cbm evolve --workers (default 2)")
     ap.add_argument("--fresh", type=int, default=20, help="fresh trials of each last best (default 20)")
+    ap.add_argument("--at", type=int, default=None, metavar="G",
+                    help="summarise each run as of its first G generations (default all)")
     args = ap.parse_args(ours)
     for opt in ("--seed", "--out", "--resume", "--workers"):
         if any(a == opt or a.startswith(opt + "=") for a in extra):
@@ -102,8 +118,13 @@ def main(argv=None):
         seeds = parse_seeds(args.seeds)
         if args.fresh < 1:
             raise ValueError(f"--fresh must be at least 1, not {args.fresh}")
+        if args.at is not None and args.at < 1:
+            raise ValueError(f"--at must be at least 1, not {args.at}")
         folders = {s: os.path.join(args.out, f"seed-{s}") for s in seeds}
-        done = {s: finished(f) for s, f in folders.items()}      # every folder checked first
+        done = {s: finished(f, args.at) for s, f in folders.items()}      # every folder checked first
+        gens = _generations_to_run(extra)
+        if args.at is not None and not all(done.values()) and gens is not None and args.at > gens:
+            raise ValueError(f"--at {args.at}: the runs to make have {gens} generations")
     except ValueError as e:
         print(f"reproduce: error: {e}", file=sys.stderr)
         return 2
@@ -127,7 +148,7 @@ def main(argv=None):
           "best ≥ 1 per generation |")
     print("|---|---|---|---|---|---|---|---|---|")
     for s in seeds:
-        r = summarise(folders[s], args.fresh)
+        r = summarise(folders[s], args.fresh, args.at)
         r["wall_s"] = wall.get(s)
         runs.append(r)
         print(f"| {s} | {r['first_lap'] if r['first_lap'] is not None else '—'} | "
@@ -138,7 +159,7 @@ def main(argv=None):
     meet = sum(r["sighted"] >= SIGHTED_TARGET and r["blind"] <= BLIND_TARGET for r in runs)
     firsts = [r["first_lap"] if r["first_lap"] is not None else float("inf") for r in runs]
     median_first = statistics.median_low(firsts)
-    print(json.dumps({"seeds": seeds, "extra": extra, "fresh_trials": args.fresh,
+    print(json.dumps({"seeds": seeds, "extra": extra, "at": args.at, "fresh_trials": args.fresh,
                       "runs_meeting_target": meet, "runs": len(runs),
                       "median_first_lap": None if median_first == float("inf") else median_first,
                       "targets_met": meet >= RUNS_TARGET * len(runs) and median_first <= FIRST_LAP_TARGET,

@@ -31,6 +31,8 @@ def test_bad_seeds(text):
     (["--seeds", "x"], "--seeds: 'x' is not a seed"),
     (["--fresh", "0"], "--fresh must be at least 1, not 0"),
     (["--", "--seed", "3"], "--seed is set by this script"),
+    (["--at", "0"], "--at must be at least 1, not 0"),
+    (["--at", "3", *TINY], "--at 3: the runs to make have 2 generations"),
 ])
 def test_bad_input_writes_nothing(tmp_path, capsys, argv, message):
     out = tmp_path / "runs"
@@ -64,3 +66,18 @@ def test_a_tiny_sweep_is_summarised_from_its_run_folders(tmp_path, capsys):
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["per_run"][0]
     assert again["wall_s"] is None
     assert {k: v for k, v in again.items() if k != "wall_s"} == {k: v for k, v in run.items() if k != "wall_s"}
+
+
+def test_at_summarises_a_longer_run_as_the_shorter_run(tmp_path, capsys):
+    """--at G on a run of 3 generations gives the figures of a run of G generations."""
+    def summary(out, argv):
+        assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "2", *argv]) == 0
+        run, = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["per_run"]
+        return {k: v for k, v in run.items() if k not in ("wall_s", "evaluation_s")}
+    three = [*TINY[:-4], "--generations", "3", "--max-samples", "40"]
+    longer = summary(tmp_path / "three", three)
+    assert len(longer["line"]) == 3
+    assert summary(tmp_path / "three", ["--at", "2", *three]) == summary(tmp_path / "two", TINY)
+    assert reproduce.main(["--out", str(tmp_path / "three"), "--seeds", "0", "--at", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "--at 4: " in err and "ran 3 generations" in err
