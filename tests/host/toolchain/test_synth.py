@@ -457,6 +457,6 @@ def test_cbm_synth_io_robot_synthesises_the_controller_interface(monkeypatch, ca
     want = BrainInterface(InterfaceParams(size=(8, 8, 8))).config
     (cfg,) = seen
     assert cfg.input_cells == want.input_cells and cfg.channels == want.channels
-    assert cfg.n_inputs == 144 and [len(c) for c in cfg.channels] == [4, 4]
+    assert cfg.n_inputs == 144 and [len(c) for c in cfg.channels] == [16, 16]     # 4 x 4 squares
     # the neurons count as the robot's experiment counts them (its default: their input)
     assert cfg.neuron_activity == want.neuron_activity == "input"
