@@ -8,10 +8,14 @@ world, trials, start poses and noise of run seed 0), once with the sensors and o
 blinded.  This is the measurement behind cho-song's default of 0.2 (docs/model.md,
 docs/results.md).  The last line printed is a JSON object.
 
-    python bench/seed_probability.py [--population 100] [--p 0.05 0.2 0.35 0.5 0.7]
+``--output-size`` and ``--burst-steps`` change the controller interface's output squares
+and burst length (docs/results.md, "The output squares").
+
+    python bench/seed_probability.py [--population 100] [--p 0.05 0.2 0.35 0.5 0.7] [--output-size 4] [--burst-steps 16]
 """
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -23,6 +27,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import numpy as np  # noqa: E402
 
 from host.evolution.experiment import EvolutionConfig  # noqa: E402
+from host.robot.interface import InterfaceParams  # noqa: E402
+from machine.errors import ConfigError  # noqa: E402
 from host.robot.episode import evaluate_trials  # noqa: E402
 from machine.chromosome import random_chromosomes  # noqa: E402
 
@@ -47,12 +53,22 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1234, help="seed of the random chromosomes")
     ap.add_argument("--p", type=float, nargs="+", default=[0.05, 0.2, 0.35, 0.5, 0.7],
                     help="seed probabilities to measure")
+    ap.add_argument("--output-size", type=int, default=InterfaceParams.output_size,
+                    help=f"side of the output squares (default {InterfaceParams.output_size})")
+    ap.add_argument("--burst-steps", type=int, default=InterfaceParams.burst_steps,
+                    help=f"signaling steps per sensor sample (default {InterfaceParams.burst_steps})")
     args = ap.parse_args(argv)
     if args.population < 1 or any(not 0 <= p <= 1 for p in args.p):
         print("seed_probability: error: --population must be at least 1 and each --p in [0, 1]",
               file=sys.stderr)
         return 2
-    cfg = EvolutionConfig()
+    try:
+        iface = InterfaceParams(output_size=args.output_size, burst_steps=args.burst_steps)
+    except ConfigError as e:
+        print(f"seed_probability: error: {e}", file=sys.stderr)
+        return 2
+    default = EvolutionConfig()
+    cfg = dataclasses.replace(default, episode=dataclasses.replace(default.episode, interface=iface))
     rows = []
     print("| p | neurons | mean fitness | best | mean of the 10 best | below 0.01 | differs blinded |")
     print("|---|---|---|---|---|---|---|")
@@ -64,7 +80,8 @@ def main(argv=None):
         print(f"| {p} | {r['neurons_mean']} | {r['fitness_mean']:.4f} | {r['fitness_best']:.3f} | "
               f"{r['fitness_top10_mean']:.3f} | {r['below_0_01']:.0%} | {r['differs_blind']:.0%} |",
               flush=True)
-    print(json.dumps({"population": args.population, "seed": args.seed, "rows": rows}))
+    print(json.dumps({"population": args.population, "seed": args.seed, "output_size": args.output_size,
+                      "burst_steps": args.burst_steps, "rows": rows}))
     return 0
 
 
