@@ -38,6 +38,7 @@ import numpy as np
 # --- golden-model names (kept in one block) ---------------------------------------------
 import emulator
 from machine import MachineConfig, random_chromosomes
+from machine.presets import EARLIER_SEED_PROBABILITY
 # ------------------------------------------------------------------------------------------
 
 import engine
@@ -114,7 +115,7 @@ def bench(preset, size, batch, steps, repeats, golden=True, seed=0):
     cfg = cfg.replace(input_cells=face, channels=[top])
     # a fixed workload: cho-song at the seed probability of the published figures (0.05, its
     # default until docs/results.md measured 0.2), codi-1bit at its preset's (ATR) value
-    p = 0.05 if cfg.preset.name == "cho-song" else None
+    p = EARLIER_SEED_PROBABILITY.get(cfg.preset.name)
     segs = random_chromosomes(cfg, batch, np.random.default_rng(seed), seed_probability=p)
     drives = np.ones((batch, cfg.n_inputs), np.int64)
     res, activity = _check_identical(cfg, segs, drives, steps)

@@ -43,6 +43,12 @@ from host.robot.episode import EpisodeParams  # noqa: E402
 from host.robot.interface import InterfaceParams  # noqa: E402
 from host.robot.khepera import RobotParams  # noqa: E402
 from host.robot.trials import TrialParams  # noqa: E402
+from machine.presets import EARLIER_SEED_PROBABILITY  # noqa: E402
+
+
+#: the fixed workload's neuron seed probability and output squares: the defaults when issue
+#: 10 set the speedup target on this workload (today's, 0.2 and 4, are measured beside it)
+FIXED_SEED_PROBABILITY, FIXED_OUTPUT_SIZE = EARLIER_SEED_PROBABILITY["cho-song"], 2
 
 
 def _reference(cfg):
@@ -53,10 +59,10 @@ def _reference(cfg):
 
 def _earlier(seed):
     """The default experiment as it was before the sensing evaluation (see the docstring)."""
-    ep = EpisodeParams(InterfaceParams(neuron_activity="fired", output_size=2),
+    ep = EpisodeParams(InterfaceParams(neuron_activity="fired", output_size=FIXED_OUTPUT_SIZE),
                        RobotParams(speed_unit=8.0, wheel_base=53.0), 4000, TrialParams(1, 0.0, 0.0, 0.0))
-    return EvolutionConfig(ep, GAParams(crossover_rate=1.0, seed_probability=0.05), world="square",
-                           generations=30, seed=seed)
+    return EvolutionConfig(ep, GAParams(crossover_rate=1.0, seed_probability=FIXED_SEED_PROBABILITY),
+                           world="square", generations=30, seed=seed)
 
 
 def _timed_run(cfg, workers):
@@ -73,11 +79,6 @@ def _timed_workload(cfg, pop, device, repeats):
         res = evaluate_population(cfg, pop, 0, SerialEvaluator(), device)
         times.append(time.perf_counter() - t)
     return statistics.median(times), res
-
-
-#: the fixed workload's neuron seed probability and output squares: the defaults when issue
-#: 10 set the speedup target on this workload (today's, 0.2 and 4, are measured beside it)
-FIXED_SEED_PROBABILITY, FIXED_OUTPUT_SIZE = 0.05, 2
 
 
 def _compare(cfg, repeats, name):
@@ -107,8 +108,9 @@ def main(argv=None):
     repeats = 3 if args.quick else 5
     fixed = EvolutionConfig(EpisodeParams(InterfaceParams(output_size=FIXED_OUTPUT_SIZE)),
                             GAParams(seed_probability=FIXED_SEED_PROBABILITY))
-    P, samples, t_engine, t_golden = _compare(fixed, repeats, "fixed workload (seed probability 0.05, "
-                                              "output squares 2 x 2)")
+    P, samples, t_engine, t_golden = _compare(fixed, repeats, f"fixed workload (seed probability "
+                                              f"{FIXED_SEED_PROBABILITY}, output squares "
+                                              f"{FIXED_OUTPUT_SIZE} x {FIXED_OUTPUT_SIZE})")
     _, d_samples, d_engine, d_golden = _compare(cfg, repeats, "today's generation 0 (seed probability "
                                                 f"{cfg.ga.seed_probability}, output squares "
                                                 f"{cfg.episode.interface.output_size} x "

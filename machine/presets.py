@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace, asdict
 
 from .errors import ConfigError
 
-__all__ = ["Preset", "PRESETS", "get_preset", "preset_names"]
+__all__ = ["Preset", "PRESETS", "EARLIER_SEED_PROBABILITY", "get_preset", "preset_names"]
 
 
 @dataclass(frozen=True)
@@ -148,6 +148,12 @@ PRESETS = {
         acc_bits=5, growth_bit_probability=0.194, seed_probability=0.7,
     ),
 }
+
+
+#: a preset's neuron seed probability before docs/results.md measured today's (cho-song: 0.05
+#: until 0.2): the workload of the published engine figures and of issue 10's speedup target,
+#: the one the gateware tests were validated on, and what version-1 run folders were run with
+EARLIER_SEED_PROBABILITY = {"cho-song": 0.05}
 
 
 def preset_names():

@@ -27,7 +27,7 @@ from host.device import check_device, get_backend
 from machine.design import Design
 from host.robot.episode import EpisodeParams, evaluate_trials
 from host.robot.interface import InterfaceParams
-from machine.presets import get_preset
+from machine.presets import EARLIER_SEED_PROBABILITY, get_preset
 from host.robot.trials import check_trials
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
@@ -43,7 +43,6 @@ CONFIG_FORMAT = "cbm-evolution"
 #: 2: ``ga.seed_probability`` recorded (version 1 left it to the preset, whose cho-song value
 #: was then 0.05: a version-1 configuration reads as that, so old runs resume exactly)
 CONFIG_VERSION = 2
-_V1_SEED_PROBABILITY = {"cho-song": 0.05}
 
 
 @dataclass(frozen=True)
@@ -86,8 +85,8 @@ class EvolutionConfig:
             raise ConfigError(f"{source} lacks {missing[0]!r}")
         if v == 1 and isinstance(d["ga"], dict) and isinstance(d["episode"], dict):
             preset = (d["episode"].get("interface") or {}).get("preset", InterfaceParams.preset)
-            if "seed_probability" not in d["ga"] and preset in _V1_SEED_PROBABILITY:
-                d = {**d, "ga": {**d["ga"], "seed_probability": _V1_SEED_PROBABILITY[preset]}}
+            if "seed_probability" not in d["ga"] and preset in EARLIER_SEED_PROBABILITY:
+                d = {**d, "ga": {**d["ga"], "seed_probability": EARLIER_SEED_PROBABILITY[preset]}}
         world = World.from_dict(d["world"], f"{source} world")
         try:
             return cls(EpisodeParams.from_dict(d["episode"]), GAParams.from_dict(d["ga"]),

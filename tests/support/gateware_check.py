@@ -11,7 +11,7 @@ import numpy as np
 
 from machine import MachineConfig, random_chromosomes
 from emulator import SignalState, grow
-from machine.presets import get_preset
+from machine.presets import EARLIER_SEED_PROBABILITY, get_preset
 from hdl.machine import Machine
 from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design
@@ -176,7 +176,7 @@ def _peek_geno(ctx, mach):
 #: experiment: the gateware tests (and bench/mutations.py's check that they catch planted
 #: bugs) were validated on modules drawn with it, so a preset carrying cho-song's default
 #: draws with this value here and the tests keep their workload
-VALIDATED_SEED_PROBABILITY = 0.05
+VALIDATED_SEED_PROBABILITY = EARLIER_SEED_PROBABILITY["cho-song"]
 
 
 def _seed_probability(cfg):
