@@ -1,18 +1,20 @@
 """The reproduction table of docs/results.md: ``cbm evolve`` over several seeds, then, for
 each run, the generation of its first lap, the generation from which the best stayed at 1,
-and its last generation's best replayed on fresh trials with its sensors and blinded.
+and the controller it delivers (its champion, ``best.json``; host.evolution.champion)
+replayed on fresh trials with its sensors and blinded.
 
 Each seed runs in ``OUT/seed-S`` exactly as ``cbm evolve --seed S --out OUT/seed-S``
 (with the extra ``cbm evolve`` options given after ``--``); a folder that already holds a
 finished run is summarised without running it again, so the table of a long sweep can be
 printed again at no cost.  "Fresh" trials are trial numbers from 1,000,000 (start poses
 and noise the evolution never used; ``sensing_check``); blinded, every sensor reads "far".
-The targets are issue 11's: the final best laps at least 70 % of fresh trials sighted and
-at most 10 % blind in at least 8 of 10 runs, and the median first lap no later than
-generation 23.  ``--at G`` summarises each run as of its first G generations (the last
-best is generation G - 1's): a run's first G generations are exactly those of a run of G
-generations with the same seed, so one sweep of 50 generations gives the 30-generation
-table too.  Prints one markdown row per run; the last line is a JSON object.
+The targets are issue 11's: the final best (the last generation's champion) laps at
+least 70 % of fresh trials sighted and at most 10 % blind in at least 8 of 10 runs, and the
+median first lap no later than generation 23.  ``--at G`` summarises each run as of its
+first G generations (its result generation G - 1's champion): a run's first G
+generations, their champions included when G is a multiple of 5, are exactly those of a
+run of G generations with the same seed, so one sweep of 50 generations gives the
+30-generation table too.  Prints one markdown row per run; the last line is a JSON object.
 
     python bench/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [--at G] [-- EVOLVE OPTIONS]
 """
@@ -28,9 +30,8 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from host.commands.cli import main as cbm  # noqa: E402
-from host.evolution.experiment import EvolutionConfig, sensing_check  # noqa: E402
+from host.evolution.experiment import SENSING_EVERY, EvolutionConfig, run_result, sensing_check  # noqa: E402
 from host.evolution.runfolder import RunFolder  # noqa: E402
-from machine.chromosome import Chromosome  # noqa: E402
 
 SIGHTED_TARGET, BLIND_TARGET, RUNS_TARGET, FIRST_LAP_TARGET = 0.7, 0.1, 0.8, 23
 
@@ -62,6 +63,10 @@ def finished(folder, at=None):
                          f"cbm evolve --resume {folder}, or remove it")
     if at is not None and at > gens:
         raise ValueError(f"--at {at}: {folder} ran {gens} generations")
+    if at is not None and at < gens and at % SENSING_EVERY:
+        raise ValueError(f"--at {at}: a run chooses its champion at every {SENSING_EVERY}th "
+                         f"generation, so its first {at} are not a run of {at}; give a multiple "
+                         f"of {SENSING_EVERY}")
     return True
 
 
@@ -87,10 +92,10 @@ def summarise(folder, fresh, at=None):
             k -= 1
         stable = rows[k]["generation"]
     last = rows[-1]
-    chrom = Chromosome.load(rf.best_path(last["generation"]))
-    sighted, blind = sensing_check(cfg, chrom.segments, last["generation"], last["best_index"],
-                                   trials=fresh)
+    g, k, _, chrom = run_result(rf, rows)
+    sighted, blind = sensing_check(cfg, chrom.segments, g, k, trials=fresh)
     return {"seed": cfg.seed, "first_lap": first, "stable_from": stable,
+            "result_generation": g, "result_index": k,
             "best_last": round(last["best"], 3), "lapping_last": last["laps"],
             "sighted": sighted, "blind": blind,
             "evaluation_s": round(sum(t["seconds"] for t in rf.read_stats("timing.jsonl")[:len(rows)]), 1),
@@ -106,7 +111,7 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join("runs", "reproduce"),
                     help="folder of the run folders seed-S (default runs/reproduce)")
     ap.add_argument("--workers", type=int, default=2, help="cbm evolve --workers (default 2)")
-    ap.add_argument("--fresh", type=int, default=20, help="fresh trials of each last best (default 20)")
+    ap.add_argument("--fresh", type=int, default=20, help="fresh trials of each run's champion (default 20)")
     ap.add_argument("--at", type=int, default=None, metavar="G",
                     help="summarise each run as of its first G generations (default all)")
     args = ap.parse_args(ours)
@@ -144,9 +149,9 @@ def main(argv=None):
         wall[s] = round(time.perf_counter() - t, 1)
     runs = []
     print("| seed | first lap | best ≥ 1 to the end | best fitness, last generation | lapping all "
-          "trials, last generation | wall time (s) | last best: fresh laps sighted | blind | "
+          "trials, last generation | wall time (s) | champion (generation) | fresh laps sighted | blind | "
           "best ≥ 1 per generation |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for s in seeds:
         r = summarise(folders[s], args.fresh, args.at)
         r["wall_s"] = wall.get(s)
@@ -154,7 +159,8 @@ def main(argv=None):
         print(f"| {s} | {r['first_lap'] if r['first_lap'] is not None else '—'} | "
               f"{'yes, from %d' % r['stable_from'] if r['stable_from'] is not None else 'no'} | "
               f"{r['best_last']:.3f} | {r['lapping_last']} | "
-              f"{r['wall_s'] if r['wall_s'] is not None else '—'} | {r['sighted']:.0%} | "
+              f"{r['wall_s'] if r['wall_s'] is not None else '—'} | {r['result_generation']} | "
+              f"{r['sighted']:.0%} | "
               f"{r['blind']:.0%} | `{r['line']}` |", flush=True)
     meet = sum(r["sighted"] >= SIGHTED_TARGET and r["blind"] <= BLIND_TARGET for r in runs)
     firsts = [r["first_lap"] if r["first_lap"] is not None else float("inf") for r in runs]

@@ -14,6 +14,7 @@ from host.robot.trials import TrialParams
 from machine.config import NEURON_ACTIVITIES
 from host.device import DEVICES
 from host.robot.episode import EpisodeParams
+from host.evolution.champion import run_champion
 from host.evolution.experiment import EvolutionConfig, run_evolution
 from host.evolution.ga import GAParams, SELECTIONS
 from host.evolution.runfolder import RunFolder, RunFolderError
@@ -152,15 +153,15 @@ def _check_resume(args):
 
 
 def _written(folder, rels):
-    """The files a run wrote, for the final message: every name, runs of best/ files joined."""
-    gens = [r for r in rels if r.startswith("best" + os.sep)]
-    others = [r for r in rels if r not in gens]
-    names = others[:]
-    if gens:
-        at = rels.index(gens[0])
-        at = len([r for r in rels[:at] if r not in gens])
-        run = gens[0] if len(gens) == 1 else f"{gens[0]} .. {os.path.basename(gens[-1])} ({len(gens)} files)"
-        names.insert(at, run)
+    """The files a run wrote, for the final message: every name, the runs of best/ and of
+    champions/ files each joined into one entry where the first of them was written."""
+    names = list(rels)
+    for sub in ("best", "champions"):
+        group = [r for r in names if r.startswith(sub + os.sep)]
+        if len(group) > 1:
+            at = names.index(group[0])
+            names = [r for r in names if r not in group]
+            names.insert(at, f"{group[0]} .. {os.path.basename(group[-1])} ({len(group)} files)")
     return f"wrote in {folder}: " + ", ".join(names)
 
 
@@ -187,5 +188,11 @@ def main(args):
     print(f"run folder {folder}: {len(rows)} generations, best fitness {last['best']:.3f} "
           f"(mean {last['mean']:.3f}) in the last one; "
           + (f"first lap in generation {first}" if first is not None else "no lap"))
+    champ = run_champion(rows)
+    if champ is not None:
+        print(f"best.json: the champion of generation {champ['generation']} (individual "
+              f"{champ['champion_index']}, validation fitness {champ['champion_validation']:.3f}): "
+              f"laps {champ['champion_laps_sighted']:.0%} of fresh trials sighted, "
+              f"{champ['champion_laps_blind']:.0%} blind")
     print(_written(folder, written))
     return 0

@@ -29,6 +29,8 @@ from host.robot.episode import EpisodeParams, evaluate_trials
 from host.robot.interface import InterfaceParams
 from machine.presets import EARLIER_SEED_PROBABILITY, get_preset
 from host.robot.trials import check_trials
+from .champion import (VALIDATION_TRIAL, VALIDATION_TRIALS, Champion, candidates, choose,
+                       run_champion)
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
@@ -37,6 +39,7 @@ from host.robot.world import World, load_world
 from machine.checks import check_int, check_number
 
 __all__ = ["EvolutionConfig", "robot_seed", "evaluate_chunk", "evaluate_population", "run_evolution",
+           "choose_champion", "sensing_check", "is_check_generation", "run_result",
            "SerialEvaluator", "PoolEvaluator", "DaskEvaluator", "make_evaluator", "CONFIG_FORMAT"]
 
 CONFIG_FORMAT = "cbm-evolution"
@@ -108,24 +111,32 @@ def robot_seed(seed, generation, index):
 
 
 def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices, device="engine",
-                   lanes=None):
-    """Evaluate some individuals of a generation on their trials (runs in a worker process
-    or on Dask): each one's fitness is the mean over its ``episode.trials`` trials."""
+                   lanes=None, trials=None, first_trial=0):
+    """Evaluate some individuals of a generation (runs in a worker process or on Dask):
+    each one's fitness is the mean over its trials, ``episode.trials`` of them from trial 0
+    unless ``trials`` / ``first_trial`` say otherwise."""
     world = World.from_dict(world_dict, "world")
     params = EpisodeParams.from_dict(episode_dict)
     res = evaluate_trials(np.asarray(segments), world, params, seed, generation, indices,
-                          backend=get_backend(device, lanes))
+                          backend=get_backend(device, lanes), trials=trials, first_trial=first_trial)
     return {"fitness": res.fitness, "lap": res.lap, "lap_rate": res.lap_rate,
             "crash_rate": res.crash_rate, "samples": res.samples, "growth_ticks": res.growth_ticks,
             "neurons": res.neurons}
 
 
-#: the sensing check of a generation's best: its lap rate over this many fresh trials (start
-#: poses and noise never used in the evolution: trial numbers from ``FRESH_TRIAL``) with its
-#: sensors and blinded, every ``SENSING_EVERY`` generations and at the last
+#: the sensing check of a generation's champion: its lap rate over this many fresh trials
+#: (start poses and noise never used in the evolution nor in choosing it: trial numbers from
+#: ``FRESH_TRIAL``) with its sensors and blinded, at the check generations
 SENSING_TRIALS = 10
 SENSING_EVERY = 5
 FRESH_TRIAL = 1_000_000
+
+
+def is_check_generation(generation, generations):
+    """Whether ``generation`` (of ``generations``) chooses a champion and checks it: the
+    first, every ``SENSING_EVERY``-th (numbers 4, 9, 14, ...: the last of a run of 5, 10,
+    15, ... generations, so a longer run holds every shorter one's checks) and the last."""
+    return generation == 0 or (generation + 1) % SENSING_EVERY == 0 or generation == generations - 1
 
 
 def sensing_check(config, segments, generation, index, device="engine", lanes=None,
@@ -214,13 +225,17 @@ def make_evaluator(workers=1, dask=None, dask_timeout=DEFAULT_TIMEOUT):
 
 
 def evaluate_population(config: EvolutionConfig, population, generation, evaluator, device="engine",
-                        on_chunk=None, lanes=None):
-    """Evaluate a whole generation, split in chunks over the evaluator's workers."""
+                        on_chunk=None, lanes=None, indices=None, trials=None, first_trial=0):
+    """Evaluate a whole generation (or the individuals ``indices`` of it, ``population``
+    then holding their chromosomes), split in chunks over the evaluator's workers; the
+    trials are the evolution's unless ``trials`` / ``first_trial`` say otherwise."""
     P = population.shape[0]
+    indices = list(range(P)) if indices is None else [int(i) for i in indices]
     n_chunks = min(P, max(1, evaluator.n_workers))
     bounds = np.linspace(0, P, n_chunks + 1).round().astype(int)
     world_d, episode_d = config.world.to_dict(), config.episode.to_dict()
-    jobs = [(population[a:b], world_d, episode_d, config.seed, generation, list(range(a, b)), device, lanes)
+    jobs = [(population[a:b], world_d, episode_d, config.seed, generation, indices[a:b], device, lanes,
+             trials, first_trial)
             for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
     out = {}
     done = 0
@@ -230,6 +245,17 @@ def evaluate_population(config: EvolutionConfig, population, generation, evaluat
         if on_chunk:
             on_chunk(done)
     return {key: np.concatenate([out[k][key] for k in range(len(jobs))]) for key in out[0]}
+
+
+def choose_champion(config: EvolutionConfig, population, fitness, generation, evaluator,
+                    device="engine", lanes=None) -> Champion:
+    """The champion of a generation (``host.evolution.champion``): its candidates
+    re-scored on their validation trials over the evaluator's workers."""
+    cands = candidates(fitness)
+    res = evaluate_population(config, np.asarray(population)[cands], generation, evaluator, device,
+                              lanes=lanes, indices=cands, trials=VALIDATION_TRIALS,
+                              first_trial=VALIDATION_TRIAL)
+    return choose(generation, fitness, cands, res["fitness"], res["lap_rate"])
 
 
 def _stats_row(generation, res):
@@ -286,13 +312,14 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
         if generation > config.generations:
             raise RunFolderError(f"{rf.file('checkpoint.npz')} is at generation {generation}, "
                                  f"after the run's last ({config.generations})")
-        rf.check_stats(generation)
-        for g in range(generation):          # every generation's best, as finish() reads them
-            chrom = Chromosome.load(rf.best_path(g))
+        kept = rf.check_stats(generation)["stats.jsonl"]
+        champions = [r["generation"] for r in kept if "champion_index" in r]
+        for path in [rf.best_path(g) for g in range(generation)] + [rf.champion_path(g) for g in champions]:
+            chrom = Chromosome.load(path)    # every file finish() may read
             try:
                 chrom.check_config(cfg)
             except ChromosomeError as e:
-                raise ChromosomeError(f"{rf.best_path(g)}: {e}") from None
+                raise ChromosomeError(f"{path}: {e}") from None
     else:
         rf.check_new()
         population = initial_population(cfg, config.ga, config.seed)
@@ -303,6 +330,7 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     try:
         if resume:
             os.makedirs(rf.file("best"), exist_ok=True)
+            os.makedirs(rf.file("champions"), exist_ok=True)
             rf.remove_temporaries()
             rf.truncate_stats(generation)
             if not rf.has_checkpoint():
@@ -324,10 +352,22 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
                                       lanes=lanes)
             row = _stats_row(generation, res)
             b = row["best_index"]
-            if generation % SENSING_EVERY == 0 or generation == G - 1:
+            if is_check_generation(generation, G):
+                bar.update(base + P, f"gen {generation}: choosing its champion")
+                champ = choose_champion(config, population, res["fitness"], generation, evaluator,
+                                        device, lanes)
+                c = champ.index
                 bar.update(base + P, f"gen {generation}: sensing check")
-                row["best_laps_sighted"], row["best_laps_blind"] = sensing_check(
-                    config, population[b], generation, b, device, lanes)
+                sighted, blind = sensing_check(config, population[c], generation, c, device, lanes)
+                row.update(champion_index=c, champion_fitness=champ.fitness,
+                           champion_validation=champ.validation,
+                           champion_validation_laps=champ.validation_laps,
+                           champion_laps_sighted=sighted, champion_laps_blind=blind)
+                Chromosome(population[c], cfg.size, cfg.preset.name).save(
+                    rf.champion_path(generation),
+                    info={"generation": generation, "index": c, "fitness": champ.fitness,
+                          "validation": champ.validation})
+                rf.note_written(rf.champion_rel(generation))
             Chromosome(population[b], cfg.size, cfg.preset.name).save(
                 rf.best_path(generation), info={"generation": generation, "index": b,
                                                 "fitness": row["best"], "lap": bool(res["lap"][b])})
@@ -339,8 +379,9 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
             generation += 1
             rf.save_checkpoint(generation, population, digest)
             evaluated += 1
-            sensing = (f" | best laps fresh trials {row['best_laps_sighted']:.0%} sighted, "
-                       f"{row['best_laps_blind']:.0%} blind" if "best_laps_sighted" in row else "")
+            sensing = (f" | champion {row['champion_index']} (validation {row['champion_validation']:.3f}) "
+                       f"laps fresh trials {row['champion_laps_sighted']:.0%} sighted, "
+                       f"{row['champion_laps_blind']:.0%} blind" if "champion_index" in row else "")
             bar.line(f"gen {row['generation']:3d}: best {row['best']:.3f} mean {row['mean']:.3f} "
                      f"worst {row['worst']:.3f} laps {row['laps']:3d} neurons {row['neurons_mean']:.1f} "
                      f"({secs:.1f}s){sensing}")
@@ -352,25 +393,41 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     return rf.read_stats()
 
 
-def best_overall(rf: RunFolder):
-    """The best individual of the run: highest fitness, the latest generation on ties."""
-    rows = rf.read_stats()
+def best_overall(rf: RunFolder, rows=None):
+    """The best individual by fitness of the run (or of ``rows``): highest fitness, the
+    latest generation on ties."""
+    rows = rf.read_stats() if rows is None else rows
     if not rows:
         raise RunFolderError(f"{rf.path} has no generation statistics yet")
     best = max(rows, key=lambda r: (r["best"], r["generation"]))
     return best, Chromosome.load(rf.best_path(best["generation"]))
 
 
+def run_result(rf: RunFolder, rows=None):
+    """What the run (or its generations ``rows``) delivers: ``(generation, index, info,
+    chromosome)`` of its champion (``champion.run_champion``); for a run written before
+    champions were chosen, of its best by fitness."""
+    rows = rf.read_stats() if rows is None else rows
+    row = run_champion(rows)
+    if row is None:
+        row, chrom = best_overall(rf, rows)
+        g, k = row["generation"], row["best_index"]
+        return g, k, {"generation": g, "index": k, "fitness": row["best"]}, chrom
+    g, k = row["generation"], row["champion_index"]
+    chrom = Chromosome.load(rf.champion_path(g))
+    return g, k, {"generation": g, "index": k, "fitness": row["champion_fitness"],
+                  "validation": row["champion_validation"]}, chrom
+
+
 def finish(rf: RunFolder, config: EvolutionConfig, device="engine", lanes=None):
-    """The end-of-run files: fitness.png, best.json and the best individual's replay."""
+    """The end-of-run files: fitness.png, and best.json and the replay of the run's champion."""
     from host.plots.figures import plot_fitness
     from host.robot.record import FILES, replay
     rows = rf.read_stats()
-    row, chrom = best_overall(rf)
+    g, k, info, chrom = run_result(rf, rows)
     plot_fitness(rows, rf.file("fitness.png"), title=f"seed {config.seed}, population {config.ga.population}")
     rf.note_written("fitness.png")
-    g, k = row["generation"], row["best_index"]
-    chrom.save(rf.file("best.json"), info={"generation": g, "index": k, "fitness": row["best"]})
+    chrom.save(rf.file("best.json"), info=info)
     rf.note_written("best.json")
     replay(chrom.segments, config.world, config.seed, config.episode, rf.path,
            backend=get_backend(device, lanes), generation=g, index=k)

@@ -8,7 +8,8 @@ old or new, never torn):
     checkpoint.npz      the population about to be evaluated and its generation number
     stats.jsonl         one JSON object per generation (fitness, neurons, laps); results only
     timing.jsonl        wall-clock figures per generation (kept apart: they differ run to run)
-    best/gen_NNNN.json  the best chromosome of every generation
+    best/gen_NNNN.json  the best chromosome (by fitness) of every generation
+    champions/gen_NNNN.json  the champion of every check generation (host.evolution.champion)
     best.json, fitness.png, trajectory.png, activations.png, module.png, trace.json   at the end
 
 The folder is a valid run at every instant: once ``config.json`` exists the run can be
@@ -77,6 +78,7 @@ class RunFolder:
         self.check_new()
         try:
             os.makedirs(self.file("best"), exist_ok=True)
+            os.makedirs(self.file("champions"), exist_ok=True)
         except OSError as e:
             raise RunFolderError(f"cannot write to output folder {self.path}: {e.strerror}") from None
         self.remove_temporaries()
@@ -92,7 +94,7 @@ class RunFolder:
 
     def remove_temporaries(self):
         """Delete the temporary files a killed run left behind."""
-        for sub in (self.path, self.file("best")):
+        for sub in (self.path, self.file("best"), self.file("champions")):
             remove_stale_temporaries(sub)
 
     # --- per generation ---------------------------------------------------------------
@@ -153,6 +155,12 @@ class RunFolder:
 
     def best_rel(self, generation):
         return os.path.join("best", f"gen_{generation:04d}.json")
+
+    def champion_path(self, generation):
+        return self.file("champions", f"gen_{generation:04d}.json")
+
+    def champion_rel(self, generation):
+        return os.path.join("champions", f"gen_{generation:04d}.json")
 
     # --- checkpoints ----------------------------------------------------------------------
     def save_checkpoint(self, generation, population, digest):

@@ -131,20 +131,21 @@ def plot_activations(trace, path):
 
 def plot_fitness(rows, path, title=None):
     """Best and mean fitness per generation (like the paper's Fig. 9), and below it, where
-    the rows have them, the sensing metric: the best's lap rate over fresh trials with its
-    sensors and blinded."""
+    the rows have them, the sensing metric: the champion's lap rate over fresh trials with
+    its sensors and blinded (in runs written before champions, the best's)."""
     gens = [r["generation"] for r in rows]
-    checked = [r for r in rows if "best_laps_sighted" in r]
+    key = "champion_laps" if any("champion_laps_sighted" in r for r in rows) else "best_laps"
+    checked = [r for r in rows if f"{key}_sighted" in r]
     if checked:
         fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 2]})
         cg = [r["generation"] for r in checked]
-        ax2.plot(cg, [r["best_laps_sighted"] for r in checked], marker="o", color="tab:green",
+        ax2.plot(cg, [r[f"{key}_sighted"] for r in checked], marker="o", color="tab:green",
                  label="sighted")
-        ax2.plot(cg, [r["best_laps_blind"] for r in checked], marker="x", color="black", ls="--",
+        ax2.plot(cg, [r[f"{key}_blind"] for r in checked], marker="x", color="black", ls="--",
                  label="blind (every sensor far)")
         ax2.set_ylim(-0.05, 1.05)
-        ax2.set_ylabel("best's laps,\nfresh trials")
+        ax2.set_ylabel(f"{key.split('_')[0]}'s laps,\nfresh trials")
         ax2.set_xlabel("generation")
         ax2.legend(loc="upper left", fontsize=8)
     else:

@@ -1,5 +1,5 @@
 """Replay one robot and write its figures and trace: used by ``cbm replay`` and at the end
-of ``cbm evolve`` (for the best individual, with the seed that scored it).
+of ``cbm evolve`` (for the run's champion, with the seeds that scored it).
 
 Writes ``trajectory.png``, ``activations.png``, ``module.png`` (the grown module, as the
 device that ran the robot grew it) and ``trace.json``."""

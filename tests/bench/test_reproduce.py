@@ -69,15 +69,19 @@ def test_a_tiny_sweep_is_summarised_from_its_run_folders(tmp_path, capsys):
 
 
 def test_at_summarises_a_longer_run_as_the_shorter_run(tmp_path, capsys):
-    """--at G on a run of 3 generations gives the figures of a run of G generations."""
+    """--at G on a run of 6 generations gives the figures of a run of G generations, for a
+    G whose last generation chose a champion in the longer run too (a multiple of 5)."""
     def summary(out, argv):
         assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "2", *argv]) == 0
         run, = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["per_run"]
         return {k: v for k, v in run.items() if k not in ("wall_s", "evaluation_s")}
-    three = [*TINY[:-4], "--generations", "3", "--max-samples", "40"]
-    longer = summary(tmp_path / "three", three)
-    assert len(longer["line"]) == 3
-    assert summary(tmp_path / "three", ["--at", "2", *three]) == summary(tmp_path / "two", TINY)
-    assert reproduce.main(["--out", str(tmp_path / "three"), "--seeds", "0", "--at", "4"]) == 2
+    tiny = TINY[:-4]
+    six, five = ([*tiny, "--generations", str(g), "--max-samples", "40"] for g in (6, 5))
+    longer = summary(tmp_path / "six", six)
+    assert len(longer["line"]) == 6
+    assert summary(tmp_path / "six", ["--at", "5", *six]) == summary(tmp_path / "five", five)
+    assert reproduce.main(["--out", str(tmp_path / "six"), "--seeds", "0", "--at", "7"]) == 2
     err = capsys.readouterr().err
-    assert "--at 4: " in err and "ran 3 generations" in err
+    assert "--at 7: " in err and "ran 6 generations" in err
+    assert reproduce.main(["--out", str(tmp_path / "six"), "--seeds", "0", "--at", "3"]) == 2
+    assert "--at 3: a run chooses its champion at every 5th generation" in capsys.readouterr().err

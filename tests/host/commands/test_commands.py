@@ -86,9 +86,11 @@ def test_evolve_names_every_file_it_wrote(tmp_path, capsys):
     assert line.startswith(f"wrote in {out}: ")
     files = {os.path.relpath(os.path.join(r, n), out) for r, _, ns in os.walk(out) for n in ns}
     named = set(line.split(": ", 1)[1].replace(" (2 files)", "").split(", "))
-    assert "best/gen_0000.json .. gen_0001.json" in named
-    named.discard("best/gen_0000.json .. gen_0001.json")
-    assert named | {"best/gen_0000.json", "best/gen_0001.json"} == files
+    for sub in ("best", "champions"):            # two generations: both are check generations
+        assert f"{sub}/gen_0000.json .. gen_0001.json" in named
+        named.discard(f"{sub}/gen_0000.json .. gen_0001.json")
+        named |= {f"{sub}/gen_0000.json", f"{sub}/gen_0001.json"}
+    assert named == files
 
 
 # --- one-line errors, before any side effect ---------------------------------------------------

@@ -40,12 +40,12 @@ def _check(doc):
 
 def test_kill_between_config_and_first_checkpoint_and_at_other_write_points(tmp_path):
     # 1: config.json's temporary written; 2: config.json in place, no checkpoint yet (the run
-    # that could neither resume nor restart); 9: between generation 0's statistics and its
+    # that could neither resume nor restart); 11: between generation 0's statistics and its
     # checkpoint (every point: the slow test below)
-    res = _check(_drive(tmp_path, "1,2,9"))
+    res = _check(_drive(tmp_path, "1,2,11"))
     assert res["1"]["then"] == "restart" and res["1"]["left"][0].startswith(".config.json.tmp")
     assert res["2"]["then"] == "resume" and res["2"]["left"] == ["config.json"]
-    assert "stats.jsonl" in res["9"]["left"]
+    assert "stats.jsonl" in res["11"]["left"] and "champions/gen_0000.json" in res["11"]["left"]
 
 
 @pytest.mark.slow
@@ -61,7 +61,7 @@ def test_the_hook_kills_a_real_cbm_process(tmp_path):
     r = subprocess.run([sys.executable, "-m", "host.commands.cli", "evolve", *ARGS, "--out", str(out)],
                        env=env, capture_output=True)
     assert r.returncode == -9
-    assert sorted(os.listdir(out)) == ["best", "config.json"]
+    assert sorted(os.listdir(out)) == ["best", "champions", "config.json"]
     assert cbm(["evolve", "--resume", str(out), "--workers", "1", "--no-progress"]) == 0
     assert (out / "best.json").exists()
 

@@ -8,7 +8,7 @@ SMALL = ["--generations", "3", "--population", "6", "--max-samples", "120", "--s
          "--workers", "1", "--no-progress"]
 RESULT_FILES = ["config.json", "stats.jsonl", "checkpoint.npz", "best.json", "trace.json",
                 "best/gen_0000.json", "best/gen_0001.json", "best/gen_0002.json",
-                "fitness.png", "trajectory.png", "activations.png", "module.png"]
+                "champions/gen_0000.json", "champions/gen_0002.json", "fitness.png", "trajectory.png", "activations.png", "module.png"]
 
 
 def test_engine_and_golden_model_write_the_same_run(tmp_path):

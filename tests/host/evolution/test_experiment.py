@@ -28,7 +28,8 @@ def small_config(generations=3, seed=5):
 
 
 RESULT_FILES = ["config.json", "stats.jsonl", "checkpoint.npz", "best.json", "trace.json",
-                "best/gen_0000.json", "best/gen_0001.json", "best/gen_0002.json"]
+                "best/gen_0000.json", "best/gen_0001.json", "best/gen_0002.json",
+                "champions/gen_0000.json", "champions/gen_0002.json"]
 
 
 def assert_same_run(a, b):
@@ -56,11 +57,13 @@ def test_run_folder_contents(reference_run):
         assert r["neurons_mean"] > 0 and "laps" in r
     best = Chromosome.load(reference_run / "best" / "gen_0002.json")
     assert best.segments.shape == (512,)
+    assert [r["generation"] for r in rows if "champion_index" in r] == [0, 2]
+    assert not (reference_run / "champions" / "gen_0001.json").exists()
     trace = json.loads((reference_run / "trace.json").read_text())
-    overall = max(rows, key=lambda r: (r["best"], r["generation"]))
-    # the replayed best individual scores exactly what it scored in its generation
-    assert trace["result"]["fitness"] == overall["best"]
-    assert trace["generation"] == overall["generation"]
+    champ = rows[-1]                         # the last generation's champion
+    # the replayed champion scores exactly what it scored in its generation
+    assert trace["result"]["fitness"] == champ["champion_fitness"]
+    assert (trace["generation"], trace["index"]) == (champ["generation"], champ["champion_index"])
 
 
 def test_same_seed_same_run(tmp_path, reference_run):
@@ -311,4 +314,14 @@ def test_resume_refuses_statistics_that_miss_generations(tmp_path, capsys):
     before = (out / "stats.jsonl").read_bytes()
     assert cbm(["evolve", "--resume", str(out), "--no-progress"]) == 2
     assert "checkpoint.npz continues at generation 2" in _err(capsys)
+    assert (out / "stats.jsonl").read_bytes() == before
+
+
+def test_resume_refuses_a_missing_champion(tmp_path, capsys):
+    out = tmp_path / "run"
+    run_evolution(out, small_config(), workers=1, progress=False, stop_after=2)
+    (out / "champions" / "gen_0000.json").unlink()
+    before = (out / "stats.jsonl").read_bytes()
+    assert cbm(["evolve", "--resume", str(out), "--no-progress"]) == 2
+    assert "gen_0000.json" in _err(capsys)
     assert (out / "stats.jsonl").read_bytes() == before
