@@ -63,11 +63,17 @@ def finished(folder, at=None):
                          f"cbm evolve --resume {folder}, or remove it")
     if at is not None and at > gens:
         raise ValueError(f"--at {at}: {folder} ran {gens} generations")
-    if at is not None and at < gens and at % SENSING_EVERY:
+    check_at(at, gens)
+    return True
+
+
+def check_at(at, gens):
+    """Refuse an ``--at`` whose first ``at`` generations of a run of ``gens`` are not a run
+    of ``at``: one whose last generation chose no champion."""
+    if at is not None and gens is not None and at < gens and at % SENSING_EVERY:
         raise ValueError(f"--at {at}: a run chooses its champion at every {SENSING_EVERY}th "
                          f"generation, so its first {at} are not a run of {at}; give a multiple "
                          f"of {SENSING_EVERY}")
-    return True
 
 
 def _generations_to_run(extra):
@@ -128,8 +134,10 @@ def main(argv=None):
         folders = {s: os.path.join(args.out, f"seed-{s}") for s in seeds}
         done = {s: finished(f, args.at) for s, f in folders.items()}      # every folder checked first
         gens = _generations_to_run(extra)
-        if args.at is not None and not all(done.values()) and gens is not None and args.at > gens:
-            raise ValueError(f"--at {args.at}: the runs to make have {gens} generations")
+        if args.at is not None and not all(done.values()) and gens is not None:
+            if args.at > gens:
+                raise ValueError(f"--at {args.at}: the runs to make have {gens} generations")
+            check_at(args.at, gens)
     except ValueError as e:
         print(f"reproduce: error: {e}", file=sys.stderr)
         return 2

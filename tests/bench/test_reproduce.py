@@ -33,6 +33,7 @@ def test_bad_seeds(text):
     (["--", "--seed", "3"], "--seed is set by this script"),
     (["--at", "0"], "--at must be at least 1, not 0"),
     (["--at", "3", *TINY], "--at 3: the runs to make have 2 generations"),
+    (["--at", "3", *TINY[:-4], "--generations", "6"], "--at 3: a run chooses its champion at every 5th"),
 ])
 def test_bad_input_writes_nothing(tmp_path, capsys, argv, message):
     out = tmp_path / "runs"
