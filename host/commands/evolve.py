@@ -17,7 +17,7 @@ from host.robot.episode import EpisodeParams
 from host.evolution.champion import run_champion
 from host.evolution.experiment import EvolutionConfig, run_evolution
 from host.evolution.ga import GAParams, SELECTIONS
-from host.evolution.runfolder import RunFolder, RunFolderError
+from host.evolution.runfolder import GENERATION_FOLDERS, RunFolder, RunFolderError
 from host.robot.world import DEFAULT_WORLD, world_names
 from host.evolution.cluster import DEFAULT_TIMEOUT
 from host.evolution.experiment import check_dask_timeout
@@ -156,7 +156,7 @@ def _written(folder, rels):
     """The files a run wrote, for the final message: every name, the runs of best/ and of
     champions/ files each joined into one entry where the first of them was written."""
     names = list(rels)
-    for sub in ("best", "champions"):
+    for sub in GENERATION_FOLDERS:
         group = [r for r in names if r.startswith(sub + os.sep)]
         if len(group) > 1:
             at = names.index(group[0])

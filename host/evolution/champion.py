@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .ga import rank
+
 __all__ = ["Champion", "CANDIDATES", "VALIDATION_TRIALS", "VALIDATION_TRIAL", "candidates",
            "choose", "run_champion"]
 
@@ -43,9 +45,9 @@ class Champion:
 
 
 def candidates(fitness, n=CANDIDATES):
-    """Indices of the ``n`` best by fitness, best first, ties in index order."""
-    order = np.argsort(-np.asarray(fitness, np.float64), kind="stable")
-    return [int(i) for i in order[:n]]
+    """Indices of the ``n`` best by fitness, best first, ties in index order (the GA's
+    ranking)."""
+    return [int(i) for i in rank(fitness)[:n]]
 
 
 def choose(generation, fitness, cands, validation, validation_laps):

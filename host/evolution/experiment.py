@@ -329,8 +329,7 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
     bar = None
     try:
         if resume:
-            os.makedirs(rf.file("best"), exist_ok=True)
-            os.makedirs(rf.file("champions"), exist_ok=True)
+            rf.make_generation_folders()
             rf.remove_temporaries()
             rf.truncate_stats(generation)
             if not rf.has_checkpoint():

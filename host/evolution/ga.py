@@ -27,7 +27,7 @@ from machine.errors import ConfigError
 from machine.checks import known_fields
 from machine.checks import check_int
 
-__all__ = ["GAParams", "SELECTIONS", "next_generation", "initial_population", "generation_rng"]
+__all__ = ["GAParams", "SELECTIONS", "next_generation", "initial_population", "generation_rng", "rank"]
 
 #: how the parents of the next generation are chosen
 SELECTIONS = ("half", "tournament")
@@ -102,7 +102,7 @@ def initial_population(config: MachineConfig, params: GAParams, seed):
                               seed_probability=params.seed_probability)
 
 
-def _rank(fitness):
+def rank(fitness):
     """Indices best first; ties keep the lower index first (deterministic)."""
     return np.argsort(-np.asarray(fitness, np.float64), kind="stable")
 
@@ -114,7 +114,7 @@ def next_generation(config: MachineConfig, params: GAParams, population, fitness
     if P != params.population or len(fitness) != P:
         raise ConfigError(f"population has {P} individuals, the GA expects {params.population}")
     rng = generation_rng(seed, generation + 1, 0)
-    order = _rank(fitness)
+    order = rank(fitness)
     E = params.elites
     n_child = P - E
     if params.selection == "tournament":

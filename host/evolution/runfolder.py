@@ -28,7 +28,7 @@ from machine.errors import CbmError, FileFormatError
 from machine.files import (check_output_folder, read_json, read_jsonl, read_npz,
                            remove_stale_temporaries, write_atomic, write_npz)
 
-__all__ = ["RunFolder", "RunFolderError", "config_digest"]
+__all__ = ["RunFolder", "RunFolderError", "config_digest", "GENERATION_FOLDERS"]
 
 CHECKPOINT_FORMAT = "cbm-evolve-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -40,6 +40,14 @@ class RunFolderError(CbmError):
 
 def config_digest(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
+
+
+#: the subfolders that hold one chromosome file per generation
+GENERATION_FOLDERS = ("best", "champions")
+
+
+def _generation_file(folder, generation):
+    return os.path.join(folder, f"gen_{generation:04d}.json")
 
 
 def _jsonl(rows):
@@ -77,8 +85,7 @@ class RunFolder:
         """Start a new run; refuses a folder that already holds one (nothing is overwritten)."""
         self.check_new()
         try:
-            os.makedirs(self.file("best"), exist_ok=True)
-            os.makedirs(self.file("champions"), exist_ok=True)
+            self.make_generation_folders()
         except OSError as e:
             raise RunFolderError(f"cannot write to output folder {self.path}: {e.strerror}") from None
         self.remove_temporaries()
@@ -92,9 +99,13 @@ class RunFolder:
             raise RunFolderError(f"{self.path} is not a run folder (no config.json)")
         return read_json(path, "configuration")
 
+    def make_generation_folders(self):
+        for sub in GENERATION_FOLDERS:
+            os.makedirs(self.file(sub), exist_ok=True)
+
     def remove_temporaries(self):
         """Delete the temporary files a killed run left behind."""
-        for sub in (self.path, self.file("best"), self.file("champions")):
+        for sub in (self.path, *map(self.file, GENERATION_FOLDERS)):
             remove_stale_temporaries(sub)
 
     # --- per generation ---------------------------------------------------------------
@@ -151,16 +162,16 @@ class RunFolder:
             self._write(name, data)
 
     def best_path(self, generation):
-        return self.file("best", f"gen_{generation:04d}.json")
+        return self.file(self.best_rel(generation))
 
     def best_rel(self, generation):
-        return os.path.join("best", f"gen_{generation:04d}.json")
+        return _generation_file("best", generation)
 
     def champion_path(self, generation):
-        return self.file("champions", f"gen_{generation:04d}.json")
+        return self.file(self.champion_rel(generation))
 
     def champion_rel(self, generation):
-        return os.path.join("champions", f"gen_{generation:04d}.json")
+        return _generation_file("champions", generation)
 
     # --- checkpoints ----------------------------------------------------------------------
     def save_checkpoint(self, generation, population, digest):
