@@ -5,8 +5,8 @@
 - ``vectors``: golden stimulus/response files for the gateware and other simulators.
 """
 
-from .growth import grow, GrowthResult
+from .growth import grow
 from .signaling import SignalState
 
-__all__ = ["grow", "GrowthResult", "SignalState"]
+__all__ = ["grow", "SignalState"]
 

@@ -8,29 +8,14 @@ bits 8..13 those it sends dendrite-growth (D) signals to; a cell counts the arri
 shifting, masking and adding these words (the low byte counts A, the high byte D).
 """
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from machine.chromosome import validate_segments, seed_lattice_mask
 from machine.config import MachineConfig
 from machine.phenotype import BLANK, NEURON, AXON, DENDRITE, Phenotype
+from machine.results import GrowthResult
 
-__all__ = ["GrowthResult", "grow"]
-
-
-@dataclass
-class GrowthResult:
-    """Result of growing ``B`` modules."""
-
-    phenotype: Phenotype
-    #: growth ticks each module took (including the final period without change)
-    ticks: np.ndarray
-    #: whether each module reached a fixed point before ``max_growth_ticks``
-    stable: np.ndarray
-
-    def select(self, keep):
-        return GrowthResult(self.phenotype.select(keep), self.ticks[keep], self.stable[keep])
+__all__ = ["grow"]
 
 
 def _padded(N, B, pad, dtype):

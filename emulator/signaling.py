@@ -13,8 +13,7 @@ applied to every cell, which the tests check.
 
 import numpy as np
 
-from machine.config import MachineConfig
-from machine.config import check_drives
+from machine.config import MachineConfig, NeuronActivity, check_drives
 from machine.errors import InputError
 from machine.phenotype import NEURON, AXON, DENDRITE, Phenotype
 from machine.checks import check_int
@@ -95,7 +94,7 @@ class SignalState:
                            for k in range(config.n_channels)]
         # neuron_activity "input": a channel's neurons contribute their signed input u
         self._chan_input = None
-        if config.neuron_activity == "input" and self._chan_cells.size:
+        if config.neuron_activity is NeuronActivity.INPUT and self._chan_cells.size:
             self._chan_input = np.ascontiguousarray(typ[self._chan_cells] == NEURON)   # (C, B)
         self._typ = typ
         self._gate = gate.astype(np.uint8)

@@ -2,7 +2,7 @@
 
 The same API as the numpy golden model (``emulator``), so a device can take either:
 
-- ``grow(config, segments) -> GrowthResult`` (phenotype, ticks, stable), for ``(N,)`` or
+- ``grow(config, segments) -> machine.results.GrowthResult`` (phenotype, ticks, stable), for ``(N,)`` or
   ``(B, N)`` segments;
 - ``SignalState(config, phenotype, segments)`` with ``n_modules``, ``set_drives``,
   ``step``, ``burst``, ``phenotype`` and ``select``.
@@ -39,10 +39,10 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     if "numba" in sys.modules:                       # imported earlier by someone else
         sys.modules["numba"].config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 
-from .growth import grow, GrowthResult          # noqa: E402
+from .growth import grow                         # noqa: E402
 from .signaling import SignalState               # noqa: E402
 
-__all__ = ["grow", "GrowthResult", "SignalState", "cache_dir"]
+__all__ = ["grow", "SignalState", "cache_dir"]
 
 
 def cache_dir():

@@ -39,12 +39,12 @@ growth schedule.
 import numpy as np
 import numba
 
+from machine.phenotype import BLANK, NEURON, AXON, DENDRITE
+
 __all__ = ["signal_kernel", "burst_steps", "growth_kernel", "BLOCK"]
 
 #: cells per block of the dense signaling pass (the block's sums stay in L1)
 BLOCK = 4096
-
-BLANK, NEURON, AXON, DENDRITE = 0, 1, 2, 3
 
 #: lowest set bit of a 6-bit mask
 _LOWBIT = np.array([0] + [(m & -m).bit_length() - 1 for m in range(1, 64)], np.int64)

@@ -8,14 +8,12 @@ from functools import lru_cache
 
 import numpy as np
 
-# --- golden-model names (kept in one block) ---------------------------------------------
-from emulator import GrowthResult
 from machine import Phenotype, validate_segments
-# ------------------------------------------------------------------------------------------
+from machine.results import GrowthResult
 
 from ._kernels import growth_kernel
 
-__all__ = ["grow", "GrowthResult"]
+__all__ = ["grow"]
 
 
 @lru_cache(maxsize=64)

@@ -12,14 +12,14 @@ import numpy as np
 
 # --- golden-model names (kept in one block) ---------------------------------------------
 from machine import InputError, Phenotype, check_drives
+from machine.config import NeuronActivity
 from machine.checks import check_int
+from machine.phenotype import NEURON, AXON, DENDRITE
 # ------------------------------------------------------------------------------------------
 
 from ._kernels import signal_kernel
 
 __all__ = ["SignalState"]
-
-BLANK, NEURON, AXON, DENDRITE = 0, 1, 2, 3
 
 
 def _check_steps(steps):
@@ -206,7 +206,7 @@ class SignalState:
         self._ndrv_idx = np.where(n_inp >= 0, n_mod * config.n_inputs + n_inp, -1).astype(np.int64)
         self._chan_sign = np.ascontiguousarray(np.where(neg[self._chan_cells], -1, 1), np.int8)
         # neuron_activity "input": the (row, module, neuron) entries of channel neurons
-        if config.neuron_activity == "input" and self._chan_cells.size and nidx.size:
+        if config.neuron_activity is NeuronActivity.INPUT and self._chan_cells.size and nidx.size:
             flat = (self._chan_cells[:, None] * B + np.arange(B)[None, :]).ravel()
             where = np.searchsorted(nidx, flat)
             hit = (where < nidx.size) & (nidx[np.minimum(where, nidx.size - 1)] == flat)

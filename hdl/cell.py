@@ -36,6 +36,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
 from machine.checks import check_int
+from machine.design import MAX_RULE_STAGES
 from machine.phenotype import BLANK, NEURON, AXON, DENDRITE
 from machine.presets import get_preset
 
@@ -49,7 +50,8 @@ CUTS = {
     2: frozenset({"rx", "sum"}),
     3: frozenset({"rx", "sum", "acc"}),
 }
-MAX_STAGES = max(CUTS)
+MAX_STAGES = MAX_RULE_STAGES
+assert set(CUTS) == set(range(MAX_STAGES + 1))
 #: width of the signed ``inp_sum`` output: six terms of -2..2 (a 2-bit sig is -2..1)
 INP_SUM_BITS = 5
 

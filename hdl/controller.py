@@ -1,4 +1,4 @@
-"""The controller: runs the host's commands (``hdl.protocol``) one after another.
+"""The controller: runs the host's commands (``machine.protocol``) one after another.
 
 It accepts a command word from the ``cmd`` stream, consumes the command's data words,
 sequences sweep passes for GROW and SIGNAL, and answers with a response packet on ``rsp``:
@@ -15,21 +15,19 @@ stops, otherwise it stops at ``max_growth_ticks`` (exactly ``emulator.growth.gro
 """
 
 from amaranth import *
-from amaranth.lib import data, stream, wiring
+from amaranth.lib import data, wiring
 from amaranth.lib.memory import ReadPort, WritePort
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
 from machine.phenotype import word_bits
 
-from . import protocol as proto
+from machine import protocol as proto
+from .host_port import host_streams
 from .io import IOControl
 from .sweep import SweepControl
 
-__all__ = ["RSP_LAYOUT", "Controller"]
-
-#: payload of the response stream
-RSP_LAYOUT = data.StructLayout({"data": unsigned(proto.WORD_BITS), "last": unsigned(1)})
+__all__ = ["Controller"]
 
 
 class Controller(wiring.Component):
@@ -56,8 +54,7 @@ class Controller(wiring.Component):
         self._words = config.n_cells // lanes
         aw = ceil_log2(self._words)
         super().__init__({
-            "cmd": In(stream.Signature(proto.WORD_BITS)),
-            "rsp": Out(stream.Signature(RSP_LAYOUT)),
+            **host_streams(),
             "busy": Out(1),
             "done": Out(1),
             "cycles": Out(proto.CYCLE_BITS),

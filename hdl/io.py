@@ -23,7 +23,7 @@ number of words ends the table.
   "fired"``) or its signed weighted input sum of the step (``"input"``).  ``host.clear``
   zeroes the sums (at the start of a burst).  Each sum is a signed ``chan_bits``-bit value,
   wide enough for a burst of ``MAX_STEPS`` (65535) steps of every cell of the largest
-  channel at +-``cell_burst_max`` (``hdl.protocol``).  A channel's adder takes only the lanes where one
+  channel at +-``cell_burst_max`` (``machine.protocol``).  A channel's adder takes only the lanes where one
   of its cells lies (a balanced tree of them), so a channel of a few cells costs a few
   small adders whatever the lane count.
 """
@@ -34,7 +34,7 @@ from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
 from .cell import tree_sum
-from .protocol import channel_bits
+from machine.protocol import channel_bits
 from .sweep import activity_shape
 
 __all__ = ["IOControl", "IOUnit", "io_table", "channel_bits"]

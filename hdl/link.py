@@ -1,7 +1,7 @@
 """The serial link: the machine's word streams over a byte stream, in CRC-checked frames.
 
 ``SerialLink(frame_words, timeout)`` sits between a UART's byte streams and the machine's
-``cmd``/``rsp`` streams and implements the machine side of ``hdl.serial_format``:
+``cmd``/``rsp`` streams and implements the machine side of ``machine.serial_format``:
 
 - receive: a host frame is parsed byte by byte into a frame buffer (``frame_words`` words,
   a memory) while its CRC is computed; only a complete frame with a good CRC, a valid
@@ -18,14 +18,14 @@
 """
 
 from amaranth import *
-from amaranth.lib import data, stream, wiring
+from amaranth.lib import stream, wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
 from machine.checks import check_int
 
-from . import serial_format as fmt
-from .controller import RSP_LAYOUT
+from machine import serial_format as fmt
+from .host_port import host_streams
 
 __all__ = ["SerialLink", "crc16_next"]
 
@@ -86,8 +86,7 @@ class SerialLink(wiring.Component):
         super().__init__({
             "rx": In(stream.Signature(8)),
             "tx": Out(stream.Signature(8)),
-            "cmd": Out(stream.Signature(32)),
-            "rsp": In(stream.Signature(RSP_LAYOUT)),
+            **host_streams(flipped=True),
             "bad_frames": Out(16),
         })
 

@@ -5,7 +5,7 @@ cells, channels, growth tick limit, drive range, what a channel counts of its ne
 ``neuron_activity`` "fired" or "input") and a lane count ``L`` (cells updated per
 clock; it divides X).  Its interface is two streams and two status signals:
 
-- ``cmd``: ``In(stream.Signature(32))``: command and data words (``hdl.protocol``);
+- ``cmd``: ``In(stream.Signature(32))``: command and data words (``machine.protocol``);
 - ``rsp``: ``Out(stream.Signature(RSP_LAYOUT))``: response words, ``last`` on each acknowledge;
 - ``busy``: a command is running; ``done``: strobe, the acknowledge is valid this cycle.
 
@@ -17,17 +17,17 @@ LOAD_GENOTYPE).  ``docs/machine.md`` describes the pipeline and the command enco
 """
 
 from amaranth import *
-from amaranth.lib import data, stream, wiring
+from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
-from amaranth.lib.wiring import In, Out, connect, flipped
+from amaranth.lib.wiring import connect, flipped
 
 from machine.design import Design
 from machine.errors import ConfigError
-from machine.timing import Timing
 
-from . import protocol as proto
+from machine import protocol as proto
 from .cell import state_layout
-from .controller import Controller, RSP_LAYOUT
+from .controller import Controller
+from .host_port import machine_port
 from .io import IOUnit
 from .sweep import Sweep
 
@@ -54,7 +54,7 @@ class Machine(wiring.Component):
         self._design = design
         self._config = config
         self._lanes = design.lanes
-        self._timing = Timing(design)
+        self._timing = design.timing
         L = self._lanes
         preset = config.preset
         self._words = config.n_cells // L
@@ -66,12 +66,7 @@ class Machine(wiring.Component):
         self._io = IOUnit(design)
         self._ctrl = Controller(design, self._pheno_row, self._geno_row)
         self._elaborated = False
-        super().__init__({
-            "cmd": In(stream.Signature(proto.WORD_BITS)),
-            "rsp": Out(stream.Signature(RSP_LAYOUT)),
-            "busy": Out(1),
-            "done": Out(1),
-        })
+        super().__init__(machine_port())
 
     design = property(lambda self: self._design)
     config = property(lambda self: self._config)
@@ -93,7 +88,6 @@ class Machine(wiring.Component):
                                "Machine for every simulation or conversion")
         self._elaborated = True
         m = Module()
-        cfg, L = self._config, self._lanes
 
         m.submodules.pheno_mem = pmem = self._pheno_mem
         m.submodules.geno_mem = gmem = self._geno_mem

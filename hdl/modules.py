@@ -4,11 +4,11 @@
 command stream; the same ports as a ``Machine`` (``cmd``, ``rsp``, ``busy``, ``done``), so
 what is built for a machine's ports (the serial link, the Verilator harness) takes either.
 
-- ``MODULE k`` (``hdl.protocol``) is answered by the array itself: the following commands
+- ``MODULE k`` (``machine.protocol``) is answered by the array itself: the following commands
   go to module ``k`` (acknowledge ``OP_MODULE << 24 | K``); a ``k`` of ``K`` or more is
   refused (``OP_ERROR << 24 | K << 8 | OP_MODULE``) and changes nothing.  Module 0 is
   selected after reset.
-- Every other command word and its data words (``hdl.protocol.data_words``) go to the
+- Every other command word and its data words (``machine.protocol.data_words``) go to the
   selected module unchanged and in the same cycles as they would to a lone machine, so each
   module's cycle counts (its STATUS) are those of the timing model.
 - Responses leave in the order of the commands: a queue (``order``, ``order_depth``
@@ -21,14 +21,13 @@ what is built for a machine's ports (the serial link, the Verilator harness) tak
 """
 
 from amaranth import *
-from amaranth.lib import data, stream, wiring
+from amaranth.lib import data, wiring
 from amaranth.lib.fifo import SyncFIFO
-from amaranth.lib.wiring import In, Out
 
 from machine.checks import check_int
 
-from . import protocol as proto
-from .controller import RSP_LAYOUT
+from machine import protocol as proto
+from .host_port import machine_port
 from .machine import Machine
 
 __all__ = ["ModuleArray"]
@@ -40,7 +39,7 @@ class ModuleArray(wiring.Component):
     Parameters
     ----------
     design : ``machine.Design``, the same for every module
-    modules : 1..``hdl.protocol.MAX_MODULES``
+    modules : 1..``machine.protocol.MAX_MODULES``
     order_depth : commands accepted but not yet answered, at most (2..1024)
     """
 
@@ -54,12 +53,7 @@ class ModuleArray(wiring.Component):
         return self
 
     def __init__(self, design, modules, order_depth=16, *, src_loc_at=0):
-        super().__init__({
-            "cmd": In(stream.Signature(proto.WORD_BITS)),
-            "rsp": Out(stream.Signature(RSP_LAYOUT)),
-            "busy": Out(1),
-            "done": Out(1),
-        })
+        super().__init__(machine_port())
 
     machines = property(lambda self: list(self._machines))
     modules = property(lambda self: len(self._machines))

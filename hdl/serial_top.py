@@ -1,6 +1,6 @@
 """The machine on a serial line: ``SerialTop(design, divisor)``.
 
-A ``Machine`` behind a ``SerialLink`` (CRC-checked frames, ``hdl.serial_format``) and a
+A ``Machine`` behind a ``SerialLink`` (CRC-checked frames, ``machine.serial_format``) and a
 UART (``hdl.uart``, 8N1, ``divisor`` clock cycles per bit): the top level of a board build
 (``host.toolchain.board``) and of the Verilated serial device's tests.  Ports: ``rx``
 (from the host), ``tx`` (to the host), ``busy`` (a command is running, e.g. for a LED) and
@@ -13,7 +13,7 @@ from amaranth.lib.wiring import In, Out, connect
 
 from machine.checks import check_int
 
-from . import serial_format as fmt
+from machine import serial_format as fmt
 from .link import SerialLink
 from .machine import Machine
 from .uart import UARTRx, UARTTx, check_divisor
@@ -28,7 +28,7 @@ class SerialTop(wiring.Component):
     ----------
     design : ``machine.Design``
     divisor : clock cycles per UART bit (clock frequency / baud rate), at least 4
-    frame_words : words per link frame at most (``hdl.serial_format.FRAME_WORDS``)
+    frame_words : words per link frame at most (``machine.serial_format.FRAME_WORDS``)
     timeout_bits : a host frame with no byte for this many bit times is refused
     """
 

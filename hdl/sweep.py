@@ -6,10 +6,10 @@ multiplexers), updates the centre word in ``L`` pipelined ``Cell`` lanes and wri
 state back in place.  Every word carries a valid bit from the read address on; from the
 window's centre on it also carries its address and its I/O unit channel masks, through the
 same number of register stages as its data, so the pipeline's depth is two parameters of
-``machine.timing`` (``READ_STAGES``, ``RULE_STAGES``) and nothing else depends on it.
+the ``machine.Design`` (``read_stages``, ``rule_stages``) and nothing else depends on it.
 Stages (signal prefixes), with ``k`` the pass cycle (0 = the cycle after ``start``),
-``W = N/L`` words, ``R = X*Y/L`` the window's centre delay, ``F = READ_STAGES`` (2) and
-``S = RULE_STAGES`` (2):
+``W = N/L`` words, ``R = X*Y/L`` the window's centre delay, ``F = design.read_stages`` (2 by
+default) and ``S = design.rule_stages`` (2):
 
 ==========  ======================  ===========================================================
 stage       cycle of word ``w``     what happens
@@ -38,8 +38,8 @@ that fired); under ``"input"`` the neuron's weighted input sum of the step (the 
 
 ``done`` is the write-back of the word whose address is ``W - 1`` (``k = W + R + F + S + 1``;
 a ``last`` flag set at ``win_`` travels with the word),
-so a pass takes ``W + R + PIPELINE_STAGES`` cycles from the ``start`` strobe to ``done``
-(``PIPELINE_STAGES = F + S + 2``, ``machine.timing``).  ``changed`` (valid with ``done``) is
+so a pass takes ``W + R + design.pipeline_stages`` cycles from the ``start`` strobe to
+``done`` (``pipeline_stages = F + S + 2``, ``machine.timing``).  ``changed`` (valid with ``done``) is
 set when any cell changed type during the pass.
 """
 
@@ -49,8 +49,8 @@ from amaranth.lib.memory import Memory, ReadPort, WritePort
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
+from machine.config import NeuronActivity
 from machine.phenotype import BLANK, NEURON
-from machine.timing import Timing
 
 from .cell import INP_SUM_BITS, Cell, state_layout
 from .window import Window
@@ -61,7 +61,7 @@ __all__ = ["SweepControl", "Sweep", "delay", "activity_shape"]
 def activity_shape(config):
     """Shape of one lane's channel contribution (``wb_act``) under ``config.neuron_activity``:
     a sig (``signed(2)``) for ``"fired"``, a neuron's input sum for ``"input"``."""
-    return signed(INP_SUM_BITS) if config.neuron_activity == "input" else signed(2)
+    return signed(INP_SUM_BITS) if config.neuron_activity is NeuronActivity.INPUT else signed(2)
 
 
 def delay(m, value, n, name, reset_less=True):
@@ -124,9 +124,8 @@ class Sweep(wiring.Component):
         config, lanes = design.config, design.lanes
         self._config = config
         self._lanes = lanes
-        timing = Timing(design)
-        self._read_stages = timing.read_stages
-        self._rule_stages = timing.rule_stages
+        self._read_stages = design.read_stages
+        self._rule_stages = design.rule_stages
         preset = config.preset
         X, Y, Z = config.size
         self._words = config.n_cells // lanes
@@ -267,7 +266,7 @@ class Sweep(wiring.Component):
         with m.Elif(win_valid):
             m.d.sync += win_addr.eq(win_addr + 1)
 
-        # --- cell_: the lanes, fed from the window's multiplexers; RULE_STAGES ranks -------
+        # --- cell_: the lanes, fed from the window's multiplexers; rule_stages ranks -------
         # The word's address and channel masks travel beside it as a tag, through as many
         # registers as the lanes take.
         lanes = []
@@ -303,7 +302,7 @@ class Sweep(wiring.Component):
         for l, lane in enumerate(lanes):
             m.d.sync += wb_state[l].eq(lane.next)
         # the lanes' channel contributions: the new sig, or a neuron's input sum
-        if cfg.neuron_activity == "input":
+        if cfg.neuron_activity is NeuronActivity.INPUT:
             wb_inp = Signal(data.ArrayLayout(signed(INP_SUM_BITS), L))
             for l, lane in enumerate(lanes):
                 m.d.sync += wb_inp[l].eq(lane.inp_sum)

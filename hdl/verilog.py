@@ -15,7 +15,7 @@ from amaranth.back import verilog
 
 from machine.errors import ConfigError
 
-from . import protocol as proto
+from machine import protocol as proto
 from .machine import Machine
 
 __all__ = ["convert", "convert_serial", "DEFAULT_NAME", "SERIAL_NAME", "PORTS", "SERIAL_PORTS"]

@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["check_int", "check_number", "known_fields"]
+__all__ = ["check_int", "check_number", "check_choice", "known_fields"]
 
 
 def check_int(value, name, lo=None, hi=None, error=ConfigError):
@@ -46,6 +46,18 @@ def check_number(value, name, lo, hi, error=ConfigError):
             or not math.isfinite(value) or not lo <= value <= hi:
         raise error(f"{name} must be a number in {lo:g}..{hi:g}, not {value!r}")
     return float(value)
+
+
+def check_choice(value, choices, name, error=ConfigError):
+    """The member of the ``enum.StrEnum`` ``choices`` that ``value`` is or names.
+
+    Message: "NAME must be one of A, B, not VALUE".
+    """
+    try:
+        return choices(value)
+    except ValueError:
+        raise error(f"{name} must be one of {', '.join(c.value for c in choices)}, "
+                    f"not {value!r}") from None
 
 
 def known_fields(cls, d, kind):

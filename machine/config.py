@@ -4,17 +4,28 @@ One ``MachineConfig`` describes both the emulator and the gateware (``hdl``) bui
 it is validated on construction and every error names the parameter at fault.
 """
 
+from enum import StrEnum
+
 import numpy as np
 
-from .checks import check_int
+from .checks import check_choice, check_int
 from .errors import ConfigError, InputError
 from .geometry import Box, parse_size
 from .presets import get_preset
 
-__all__ = ["MachineConfig", "NEURON_ACTIVITIES", "check_drives", "face_centre_io", "machine_config"]
+__all__ = ["MachineConfig", "NeuronActivity", "check_drives", "face_centre_io", "machine_config"]
 
-#: what a neuron cell of an output channel contributes in a step (``MachineConfig``)
-NEURON_ACTIVITIES = ("fired", "input")
+
+class NeuronActivity(StrEnum):
+    """What a neuron cell of an output channel contributes to the channel in a step.
+
+    ``FIRED``: +1 in a step where it fires (the spec's rule, a machine's default);
+    ``INPUT``: the signed input it integrates that step, ``sum_d w(d) * in[d]`` over its
+    dendrite directions (the drive excluded), so that a neuron output can be negative.
+    """
+
+    FIRED = "fired"
+    INPUT = "input"
 
 
 def _cell_tuple(cell, box, what):
@@ -43,14 +54,13 @@ class MachineConfig:
     channel_names: one name per channel (default ``ch0``, ``ch1``, ...).
     max_growth_ticks: growth stops after this many ticks even if not stable.
     drive_max: largest drive value the host may give an input cell.
-    neuron_activity: what a neuron in a channel contributes in a step: ``"fired"`` (the
-        spec's rule: +1 in a step where it fires) or ``"input"`` (the signed input it
-        integrates that step, ``sum_d w(d) * in[d]`` over its dendrite directions, the drive
-        excluded), so that a neuron output can be negative.
+    neuron_activity: what a neuron in a channel contributes in a step, a ``NeuronActivity``
+        (or its name); the spec's rule, ``FIRED``, by default.
     """
 
     def __init__(self, size="8x8x8", preset="cho-song", input_cells=(), channels=(),
-                 channel_names=None, max_growth_ticks=256, drive_max=15, neuron_activity="fired"):
+                 channel_names=None, max_growth_ticks=256, drive_max=15,
+                 neuron_activity=NeuronActivity.FIRED):
         self._preset = get_preset(preset)
         self._box = Box(parse_size(size), self._preset.wrap)
         box = self._box
@@ -80,10 +90,7 @@ class MachineConfig:
         self._channel_names = channel_names
         self._max_growth_ticks = check_int(max_growth_ticks, "max_growth_ticks", 1, 65535)
         self._drive_max = check_int(drive_max, "drive_max", 0, 127)
-        if neuron_activity not in NEURON_ACTIVITIES:
-            raise ConfigError(f"neuron_activity must be one of {', '.join(NEURON_ACTIVITIES)}, "
-                              f"not {neuron_activity!r}")
-        self._neuron_activity = neuron_activity
+        self._neuron_activity = check_choice(neuron_activity, NeuronActivity, "neuron_activity")
 
     # read-only parameters -----------------------------------------------------------------
     preset = property(lambda self: self._preset)
@@ -141,8 +148,8 @@ class MachineConfig:
             "max_growth_ticks": self._max_growth_ticks,
             "drive_max": self._drive_max,
         }
-        if self._neuron_activity != "fired":       # the spec's rule is implied when absent
-            d["neuron_activity"] = self._neuron_activity
+        if self._neuron_activity is not NeuronActivity.FIRED:   # the spec's rule when absent
+            d["neuron_activity"] = self._neuron_activity.value
         return d
 
     @classmethod

@@ -6,16 +6,28 @@ bits 0..1 type, 2..4 gate, 5..6 sig (two's complement), 7.. acc (two's complemen
 """
 
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
 from .errors import InputError
 
-__all__ = ["BLANK", "NEURON", "AXON", "DENDRITE", "TYPE_NAMES", "Phenotype", "word_bits",
-           "pack_words", "unpack_words"]
+__all__ = ["CellType", "BLANK", "NEURON", "AXON", "DENDRITE", "TYPE_NAMES", "Phenotype",
+           "word_bits", "pack_words", "unpack_words"]
 
-BLANK, NEURON, AXON, DENDRITE = 0, 1, 2, 3
-TYPE_NAMES = ("blank", "neuron", "axon", "dendrite")
+
+class CellType(IntEnum):
+    """A cell's type: the 2-bit ``type`` field of the state word."""
+
+    BLANK = 0
+    NEURON = 1
+    AXON = 2
+    DENDRITE = 3
+
+
+#: the types as plain ints, for array code and compiled kernels (compile-time constants)
+BLANK, NEURON, AXON, DENDRITE = (int(t) for t in CellType)
+TYPE_NAMES = tuple(t.name.lower() for t in CellType)
 SIG_SHIFT = 5
 ACC_SHIFT = 7
 

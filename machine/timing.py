@@ -11,14 +11,15 @@ With ``N`` cells, ``L`` lanes, ``W = N / L`` memory words and ``R = X * Y / L`` 
 window's centre delay in words), one sweep pass takes ``W + R + S`` cycles from its start
 strobe to its last write-back: the ``W`` reads (one word per cycle, the first in the cycle
 after the strobe), then ``R`` cycles until the last word is the window's centre, plus
-``S = PIPELINE_STAGES`` register stages (``READ_STAGES``: the memory's read data and its
-output register; the window input; ``RULE_STAGES``: the cell rule's pipeline registers;
-the write-back register, the write happening in its cycle).
+``S = design.pipeline_stages`` register stages (``read_stages``: the memory's read data
+and its output register; the window input; ``rule_stages``: the cell rule's pipeline
+registers; the write-back register, the write happening in its cycle).
 The controller starts the next pass in the cycle after, so passes repeat every
-``pass_period = W + R + S + 1`` cycles (``S = 6``: ``W + R + 7``).
+``pass_period = W + R + S + 1`` cycles (the default design's ``S = 6``: ``W + R + 7``).
 
-The gateware builds its pipeline from ``READ_STAGES`` and ``RULE_STAGES`` (``hdl.sweep``,
-``hdl.cell``): changing one of them changes the hardware and this model together.
+The gateware builds its pipeline from the design's ``read_stages`` and ``rule_stages``
+(``hdl.sweep``, ``hdl.cell``): a design with other depths is another machine, and this
+model follows it.
 Then (``n_in`` input cells, ``C`` channels):
 
 ==================  ===========================================================
@@ -39,38 +40,17 @@ This module is the prediction; ``tests/hdl`` check the gateware against it on ev
 """
 
 from .checks import check_int
-from .design import Design
 from .errors import ConfigError
+from .protocol import INFO_WORDS, STATUS_WORDS
 
-__all__ = ["Timing", "STATUS_WORDS", "INFO_WORDS", "READ_STAGES", "RULE_STAGES",
-           "PIPELINE_STAGES", "pipeline_stages"]
-
-#: response lengths fixed by the host protocol (``hdl.protocol``; a test checks they agree)
-STATUS_WORDS = 7
-INFO_WORDS = 8
-#: register stages between a memory read address and the window input: the memories' read
-#: data registers and one output register after them (a block RAM's output register)
-READ_STAGES = 2
-#: pipeline register ranks of the cell rule (``hdl.cell.Cell(stages=...)``, 1 to 3; the
-#: first holds what the neighbours send)
-RULE_STAGES = 2
-#: register stages of a pass besides the W reads and the window delay R: the read stages,
-#: the window input (fetch), the rule's stages, write-back
-PIPELINE_STAGES = READ_STAGES + 1 + RULE_STAGES + 1
-
-
-def pipeline_stages():
-    """``PIPELINE_STAGES`` as it stands now (read at call time, so that a test that changes
-    ``READ_STAGES`` or ``RULE_STAGES`` sees the model follow)."""
-    return READ_STAGES + 1 + RULE_STAGES + 1
+__all__ = ["Timing"]
 
 
 class Timing:
-    """Cycle counts of the machine built for a ``Design`` (a configuration and its lanes)."""
+    """Cycle counts of the machine built for a design (``machine.Design``, whose ``timing``
+    this is: a design builds its one ``Timing`` when it is made)."""
 
     def __init__(self, design):
-        if not isinstance(design, Design):
-            raise ConfigError(f"timing needs a machine.Design, not {type(design).__name__}")
         self._design = design
         self._config = design.config
         self._lanes = design.lanes
@@ -80,18 +60,18 @@ class Timing:
 
     @property
     def read_stages(self):
-        """``READ_STAGES``: register stages from a memory read address to the fetch stage."""
-        return READ_STAGES
+        """Register stages from a memory read address to the fetch stage (the design's)."""
+        return self._design.read_stages
 
     @property
     def rule_stages(self):
-        """``RULE_STAGES``: pipeline register ranks of the cell rule."""
-        return RULE_STAGES
+        """Pipeline register ranks of the cell rule (the design's)."""
+        return self._design.rule_stages
 
     @property
     def pipeline_stages(self):
-        """``PIPELINE_STAGES``: a pass's register stages besides ``W`` and ``R``."""
-        return pipeline_stages()
+        """``S``: a pass's register stages besides ``W`` and ``R`` (the design's)."""
+        return self._design.pipeline_stages
 
     @property
     def words(self):
@@ -107,7 +87,7 @@ class Timing:
     @property
     def pass_cycles(self):
         """One sweep pass, from its start strobe to the cycle of its last write-back."""
-        return self.words + self.window_delay + pipeline_stages()
+        return self.words + self.window_delay + self.pipeline_stages
 
     @property
     def pass_period(self):

@@ -11,7 +11,7 @@ from machine.errors import ConfigError
 from machine.presets import preset_names
 from host.robot.interface import InterfaceParams
 from host.robot.trials import TrialParams
-from machine.config import NEURON_ACTIVITIES
+from machine.config import NeuronActivity
 from host.device import DEVICES
 from host.robot.episode import EpisodeParams
 from host.evolution.champion import run_champion
@@ -77,7 +77,7 @@ def configure(p):
                    f"(default {InterfaceParams.output_size})")
     g.add_argument("--size", help="CoDi box XxYxZ (default 8x8x8)")
     g.add_argument("--preset", choices=preset_names(), help="CoDi preset (default cho-song)")
-    g.add_argument("--neuron-activity", choices=NEURON_ACTIVITIES,
+    g.add_argument("--neuron-activity", choices=[a.value for a in NeuronActivity],
                    help=f"what an output neuron gives its wheel: input (its signed input: -5, 0 "
                         f"or +5) or fired (+1 a firing: 0 or +5) "
                         f"(default {InterfaceParams.neuron_activity})")

@@ -21,7 +21,6 @@ import sys
 
 from machine.errors import ConfigError
 from machine.files import check_output_file, check_output_folder, write_atomic
-from machine.timing import PIPELINE_STAGES, Timing
 from host.commands.options import (add_machine_options, config_from_args, parse_lanes, parse_number,
                                    robot_io_config)
 from machine import Design
@@ -88,13 +87,12 @@ def main(args):
     if getattr(args, "io", "face") == "robot":
         cfg = robot_io_config(cfg)
     lanes = _lanes_list(args.lanes)
-    for n in lanes:
-        Timing(Design(cfg, n))                         # the machine's own refusal of bad lanes
+    designs = [Design(cfg, n) for n in lanes]          # the machine's own refusal of bad lanes
     freq = parse_number(args.freq, "freq", float)
     if not 0 < freq < float("inf"):
         raise ConfigError(f"freq must be a positive number of MHz, not {args.freq!r}")
     seed = parse_number(args.seed, "seed", int)
-    from hdl.protocol import check_modules
+    from machine.protocol import check_modules
     modules = check_modules(parse_number(args.modules, "modules", int))
     if args.json:
         check_output_file(args.json, "--json", error=ConfigError)
@@ -168,7 +166,7 @@ def main(args):
 
     times = "modules x " if modules > 1 else ""
     print(f"peak = {times}lanes x Fmax; eff. = {times}N / pass period x Fmax "
-          f"(W + R + {PIPELINE_STAGES + 1}).  CBM: "
+          f"(W + R + {designs[0].pipeline_stages + 1}).  CBM: "
           f"{_si(synth.CBM_UPDATES_PER_FPGA)} cell updates/s per FPGA (130e9 over 72 XC6264); "
           f"MIT CAM-8: {_si(synth.CAM8_UPDATES)}")
     write_json()

@@ -11,7 +11,7 @@ simulator, or the generated Verilog under Verilator (see ``host.device.base``).
   by ``cbm build``, ``--device serial:PORT[@BAUD]``);
 - ``verilator_serial``: the Verilated serial top behind a loopback TCP port (pyserial
   ``socket://``), with optional byte faults, for testing the serial device without hardware;
-- ``protocol``: the host-side encoder of the wire format (``hdl.protocol``);
+- ``protocol``: the host-side encoder of the wire format (``machine.protocol``);
 - ``protocol_device``: a device of hardware machines reached through transports;
 - ``sim_driver``: driving a ``hdl.machine.Machine`` in Amaranth's simulator;
 - ``vector_check``: the golden vectors replayed on any device.

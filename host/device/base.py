@@ -1,7 +1,7 @@
 """The host's view of the CoDi machine: its protocol commands, for a batch of modules.
 
 A ``Device`` holds ``n_modules`` machines of one configuration (one per robot) and offers
-the commands of the machine's host protocol (``hdl.protocol``), each applied to every
+the commands of the machine's host protocol (``machine.protocol``), each applied to every
 module at once: ``load_genotype``, ``grow``, ``signal``, ``read_outputs``,
 ``read_phenotype``, ``write_phenotype``, ``status``.  Back ends differ only in where the
 machine runs (the golden model, Amaranth's simulator, Verilator on the generated Verilog);
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hdl.protocol import MAX_STEPS
+from machine.protocol import MAX_STEPS
 from machine.checks import check_int
 from machine.chromosome import validate_segments
 from machine.config import check_drives

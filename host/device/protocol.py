@@ -3,7 +3,8 @@
 ``Protocol(design)`` builds ``Request`` objects for a machine built for a ``machine.Design``:
 the words to send, the number of response words to expect and a ``decode`` for the packet.
 It is transport-free, so every back end (golden model, Amaranth simulation, Verilator)
-drives the same encoding of the wire format in ``hdl.protocol``.
+drives the same encoding of the wire format in ``machine.protocol`` (which also defines the
+decoded answers, ``GrowAck`` and ``Status``).
 """
 
 from dataclasses import dataclass
@@ -11,10 +12,10 @@ from typing import Callable
 
 import numpy as np
 
-from hdl.protocol import (GROWN_BIT, INFO_WORDS, MAX_MODULES, MAX_STEPS, OP_GROW, OP_INFO,
-                          OP_LOAD_GENOTYPE, OP_MODULE, OP_READ_OUTPUTS, OP_READ_PHENOTYPE, OP_SIGNAL, OP_STATUS,
-                          OP_WRITE_PHENOTYPE, STABLE_BIT, STATUS_WORDS, command_word, info_words,
-                          split_word)
+from machine.protocol import (INFO_WORDS, MAX_MODULES, MAX_STEPS, OP_GROW, OP_INFO,
+                              OP_LOAD_GENOTYPE, OP_MODULE, OP_READ_OUTPUTS, OP_READ_PHENOTYPE,
+                              OP_SIGNAL, OP_STATUS, OP_WRITE_PHENOTYPE, STATUS_WORDS, command_word,
+                              decode_grow, decode_status, info_words, split_word)
 from machine.checks import check_int
 from machine.chromosome import validate_segments
 from machine.config import check_drives
@@ -22,34 +23,11 @@ from machine.design import Design
 from machine.errors import CbmError, ConfigError, InputError
 from machine.phenotype import word_bits
 
-__all__ = ["ProtocolError", "GrowResult", "Status", "Request", "Protocol"]
+__all__ = ["ProtocolError", "Request", "Protocol"]
 
 
 class ProtocolError(CbmError):
     """A response packet that does not answer the request (wrong length or acknowledge)."""
-
-
-@dataclass(frozen=True)
-class GrowResult:
-    ticks: int
-    stable: bool
-
-
-@dataclass(frozen=True)
-class Status:
-    #: ticks the last GROW took, and whether it reached a fixed point
-    ticks: int
-    stable: bool
-    #: a GROW has completed since the last LOAD_GENOTYPE
-    grown: bool
-    #: the machine's cycle counter when the STATUS command was accepted
-    cycles: int
-    #: ... when the command before the STATUS was accepted and when its done rose
-    last_accepted: int = None
-    last_done: int = None
-    #: ... and the cycles it waited on the host (``last_done - last_accepted - last_waits``
-    #: is the timing model's count whatever the host's speed)
-    last_waits: int = None
 
 
 @dataclass
@@ -100,13 +78,8 @@ class Protocol:
         return Request("info", OP_INFO, [command_word(OP_INFO)], INFO_WORDS + 1, dec)
 
     def status(self):
-        def dec(words, _):
-            w0, lo, hi, acc_lo, done_lo, his, waits = words
-            return Status(ticks=w0 & 0xFFFF, stable=bool(w0 >> STABLE_BIT & 1),
-                          grown=bool(w0 >> GROWN_BIT & 1), cycles=lo | (hi & 0xFFFF) << 32,
-                          last_accepted=acc_lo | (his & 0xFFFF) << 32,
-                          last_done=done_lo | (his >> 16 & 0xFFFF) << 32, last_waits=waits)
-        return Request("status", OP_STATUS, [command_word(OP_STATUS)], STATUS_WORDS + 1, dec)
+        return Request("status", OP_STATUS, [command_word(OP_STATUS)], STATUS_WORDS + 1,
+                       lambda words, _: decode_status(words))
 
     def load_genotype(self, segments):
         """Load a chromosome (``(N,)`` segments, raster order)."""
@@ -134,10 +107,9 @@ class Protocol:
                        self._config.n_cells + 1, dec)
 
     def grow(self):
-        """Grow from the loaded genotype: ``GrowResult(ticks, stable)``."""
-        def dec(_, result):
-            return GrowResult(ticks=result & 0xFFFF, stable=bool(result >> STABLE_BIT & 1))
-        return Request("grow", OP_GROW, [command_word(OP_GROW)], 1, dec)
+        """Grow from the loaded genotype: ``machine.protocol.GrowAck(ticks, stable)``."""
+        return Request("grow", OP_GROW, [command_word(OP_GROW)], 1,
+                       lambda _, result: decode_grow(result))
 
     def signal(self, drives, steps):
         """A burst of ``steps`` signaling steps with ``drives`` (one per input cell)."""

@@ -3,7 +3,7 @@
 One machine per port (``PORT`` may list several, comma-separated, one per module), each a
 board built by ``cbm build`` (or the Verilated serial top of ``host.device.verilator_serial``
 behind pyserial's ``socket://``).  ``SerialTransport`` speaks the link of
-``hdl.serial_format``: a request's words go in CRC-checked frames, each resent until the
+``machine.serial_format``: a request's words go in CRC-checked frames, each resent until the
 machine acknowledges it (a damaged or cut frame is answered with a NAK and never reaches the
 machine); response frames are checked the same way and asked for again when damaged or
 missing.  After every command a STATUS reads the machine's cycle counter latched when the
@@ -14,7 +14,7 @@ link had to repair.
 
 import time
 
-from hdl import serial_format as fmt
+from machine import serial_format as fmt
 
 from .base import DeviceError
 from .protocol import Protocol
@@ -41,7 +41,7 @@ def parse_serial_spec(spec):
 
 
 class SerialTransport:
-    """The framed link to one machine (the host side of ``hdl.serial_format``).
+    """The framed link to one machine (the host side of ``machine.serial_format``).
 
     ``timeout``: seconds without an answer before a frame is resent (or, for responses,
     asked for again); ``max_wait``: seconds a command may take in all before the device

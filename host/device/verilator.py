@@ -207,7 +207,7 @@ class VerilatorDevice(ProtocolDevice):
     name = "verilator"
 
     def __init__(self, design, n_modules, check_timing=True, modules_per_chip=1):
-        from hdl.protocol import check_modules
+        from machine.protocol import check_modules
         from .array import ArrayChip, ArraySlot
         K = check_modules(modules_per_chip, "modules_per_chip")
         lib = _load(build_library(design, modules=K))

@@ -14,7 +14,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from machine.config import NEURON_ACTIVITIES
+from machine.checks import check_choice
+from machine.config import NeuronActivity
 from machine import MachineConfig
 from machine.errors import ConfigError, InputError
 from machine.geometry import parse_size
@@ -56,10 +57,10 @@ class InterfaceParams:
     motor_speed: int = 5                             # |motor command| in speed units
     burst_steps: int = 16                            # signaling steps per sensor sample
     max_growth_ticks: int = 256
-    #: what an output neuron contributes to its channel: "input" (its signed input: it can
-    #: drive a wheel forwards and backwards, as the paper's robot does) or "fired" (+1 a
-    #: firing: 0 or +5 only); every device implements both (machine.MachineConfig)
-    neuron_activity: str = "input"
+    #: what an output neuron contributes to its channel: INPUT (its signed input: it can
+    #: drive a wheel forwards and backwards, as the paper's robot does), not the machine's
+    #: default FIRED (+1 a firing: 0 or +5 only); every device implements both
+    neuron_activity: NeuronActivity = NeuronActivity.INPUT
 
     def __post_init__(self):
         size = parse_size(self.size, "interface parameter size")
@@ -115,9 +116,8 @@ class InterfaceParams:
         _int(self.motor_speed, "motor_speed", 1, 100)
         _int(self.burst_steps, "burst_steps", 1, 1 << 16)
         _int(self.max_growth_ticks, "max_growth_ticks", 1, 65535)
-        if self.neuron_activity not in NEURON_ACTIVITIES:
-            raise ConfigError(f"interface parameter neuron_activity must be one of "
-                              f"{', '.join(NEURON_ACTIVITIES)}, not {self.neuron_activity!r}")
+        object.__setattr__(self, "neuron_activity", check_choice(
+            self.neuron_activity, NeuronActivity, "interface parameter neuron_activity"))
 
     def to_dict(self):
         return {f.name: (list(v) if isinstance(v, tuple) else v)

@@ -16,7 +16,7 @@ from importlib import resources
 from machine.errors import CbmError
 from machine.files import write_atomic
 from host.device.protocol import Protocol
-from hdl.protocol import (OP_LOAD_GENOTYPE, OP_GROW, OP_READ_PHENOTYPE, OP_SIGNAL, OP_READ_OUTPUTS, STABLE_BIT)
+from machine.protocol import (OP_LOAD_GENOTYPE, OP_GROW, OP_READ_PHENOTYPE, OP_SIGNAL, OP_READ_OUTPUTS, STABLE_BIT)
 from machine import Design
 
 __all__ = ["case_streams", "write_streams", "run_icarus", "testbench_source", "ReplayError"]

@@ -18,7 +18,7 @@ from emulator.local_rule import OPP, _axon_dirs, _bits, growth_update, signal_em
 from machine.phenotype import pack_words, unpack_words, word_bits
 from machine.presets import get_preset
 from hdl.cell import Cell, MAX_STAGES, NEIGHBOUR_LAYOUT, state_layout
-from machine.timing import RULE_STAGES
+from machine.design import RULE_STAGES
 
 CUSTOM = get_preset("cho-song").replace(
     name="custom", wrap_x=True, growth_schedule=((True, False), (False, True), (True, True)),

@@ -8,9 +8,10 @@ commands (a burst of 0 steps, growing an all-zero genotype).
 import numpy as np
 
 from emulator import grow
-from hdl import protocol as proto
+from machine import protocol as proto
 from hdl.machine import Machine
-from host.device.protocol import GrowResult, Protocol
+from host.device.protocol import Protocol
+from machine.protocol import GrowAck
 from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design, machine_config, random_chromosomes
 
@@ -49,7 +50,7 @@ def test_a_pausing_host_gets_the_same_answers():
 
     simulate(mach, tb)
     g = grow(cfg, segs)
-    assert fast["grow"] == GrowResult(int(g.ticks[0]), bool(g.stable[0]))
+    assert fast["grow"] == GrowAck(int(g.ticks[0]), bool(g.stable[0]))
     assert np.array_equal(fast["pheno"], g.phenotype.words()[0])
     for k in fast:
         a, b = fast[k], slow[k]
@@ -155,6 +156,6 @@ def test_status_grown_flag_and_growing_a_zero_genotype():
 
     simulate(mach, tb)
     assert (seen[0].grown, seen[0].ticks) == (False, 0)
-    assert seen[1] == GrowResult(4, True)          # one whole period of 4 ticks
+    assert seen[1] == GrowAck(4, True)          # one whole period of 4 ticks
     assert (seen[2].ticks, seen[2].stable, seen[2].grown) == (4, True, True)
     assert seen[3].grown is False

@@ -34,5 +34,5 @@ def test_overlapping_channels_and_crowded_words_match_the_model(preset, activity
                         neuron_activity=activity)
     rng = np.random.default_rng(21)
     chroms = chromosomes_for(cfg, 2, rng, dense=True)
-    stats = check_machine(cfg, 4, chroms, rng, bursts=6, steps=(2, 5))
+    stats = check_machine(Design(cfg, 4), chroms, rng, bursts=6, steps=(2, 5))
     assert sum(s["activity"] for s in stats) > 0

@@ -1,5 +1,5 @@
 """hdl.uart and hdl.link in Amaranth's simulator: a UART loopback, and the serial link's
-frames byte by byte (hdl.serial_format): good frames reach the machine and are
+frames byte by byte (machine.serial_format): good frames reach the machine and are
 acknowledged, damaged, cut or repeated ones never do, responses are framed and resent."""
 
 import pytest
@@ -7,7 +7,7 @@ from amaranth import Module
 from amaranth.lib.wiring import connect
 from amaranth.sim import Simulator
 
-from hdl import serial_format as fmt
+from machine import serial_format as fmt
 from hdl.link import SerialLink
 from hdl.uart import UARTRx, UARTTx
 from machine.errors import ConfigError

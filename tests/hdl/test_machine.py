@@ -54,7 +54,7 @@ def test_machine_matches_golden_model(case):
     rng = np.random.default_rng(zlib.crc32(_id(case).encode()))
     cfg = make_config(size, preset, rng, **extra)
     chroms = np.concatenate([chromosomes_for(cfg, 1, rng, dense=bool(i % 2)) for i in range(n)])
-    stats = check_machine(cfg, lanes, chroms, rng, bursts=10, steps=(3, 4))
+    stats = check_machine(Design(cfg, lanes), chroms, rng, bursts=10, steps=(3, 4))
     assert all(s["steps"] >= 30 for s in stats)
     # the run exercised the machine: something grew and something was active
     assert sum(s["neurons"] for s in stats) > 0
@@ -107,7 +107,7 @@ def test_machine_counts_neuron_input_like_the_golden_model(monkeypatch, size, pr
             return out
 
     monkeypatch.setattr(gateware_check, "SignalState", Recording)
-    stats = check_machine(cfg, lanes, chroms, rng, bursts=10, steps=(3, 4))
+    stats = check_machine(Design(cfg, lanes), chroms, rng, bursts=10, steps=(3, 4))
     assert all(s["steps"] >= 30 for s in stats) and len(seen) == 20
     got = np.array([a for a, _ in seen])
     fired = np.array([f for _, f in seen])
@@ -121,7 +121,7 @@ def test_machine_activity_is_nontrivial():
     rng = np.random.default_rng(5)
     cfg = make_config((4, 4, 3), "cho-song", rng, n_inputs=48, n_channels=2, channel_cells=24)
     chroms = chromosomes_for(cfg, 1, rng, dense=True)
-    stats = check_machine(cfg, 2, chroms, rng, bursts=8, steps=(4, 4))
+    stats = check_machine(Design(cfg, 2), chroms, rng, bursts=8, steps=(4, 4))
     assert stats[0]["activity"] > 0
 
 
@@ -162,7 +162,7 @@ def test_chromosome_of_the_wrong_size_is_refused_at_load():
 
 
 def test_too_large_channel_is_refused():
-    from hdl.protocol import MAX_CHANNEL_CELLS, channel_bits
+    from machine.protocol import MAX_CHANNEL_CELLS, channel_bits
     assert MAX_CHANNEL_CELLS == 32768
     cells = [(x, y, z) for z in range(33) for y in range(33) for x in range(33)]
     ok = MachineConfig("33x33x33", channels=[cells[:32768]])
@@ -177,7 +177,7 @@ def test_too_large_channel_is_refused_when_neurons_count_their_input(preset, ama
     # a neuron adds up to its number of dendrite directions a step: 4 (two axon directions)
     # or 5, and twice that in the first step after a written sig of -2; the channel's sum
     # over MAX_STEPS steps must still fit a signed 32-bit word
-    from hdl.protocol import MAX_STEPS, activity_max, channel_bits, max_channel_cells
+    from machine.protocol import MAX_STEPS, activity_max, channel_bits, max_channel_cells
     cells = [(x, y, z) for z in range(21) for y in range(21) for x in range(21)]
     ok = MachineConfig("21x21x21", preset, channels=[cells[:limit]], neuron_activity="input")
     assert activity_max(ok) == amax and max_channel_cells(ok) == limit
@@ -199,7 +199,7 @@ def test_the_channel_bound_holds_the_golden_models_first_step_after_a_written_si
     neuron's one-step input exceeds ``activity_max`` when its inputs hold a written sig of
     -2 (but never twice it), and stays within it once the rule has clipped every sig."""
     from emulator import SignalState, grow
-    from hdl.protocol import activity_max
+    from machine.protocol import activity_max
     from machine.chromosome import random_chromosomes
     from machine.phenotype import NEURON
     cfg = MachineConfig("8x8x8", preset, neuron_activity="input")
@@ -272,17 +272,15 @@ def test_machine_random_slow(block):
     cfg = make_config(size, preset, rng, n_inputs=int(rng.integers(1, 30)),
                       n_channels=int(rng.integers(0, 4)), **extra)
     chroms = np.concatenate([chromosomes_for(cfg, 1, rng, dense=bool(i % 2)) for i in range(40)])
-    check_machine(cfg, lanes, chroms, rng, bursts=4, steps=(0, 6), readback=block % 5 == 0)
+    check_machine(Design(cfg, lanes), chroms, rng, bursts=4, steps=(0, 6), readback=block % 5 == 0)
 
 
 @pytest.mark.parametrize("read_stages,rule_stages", [(1, 1), (3, 3), (2, 0)])
-def test_the_pipeline_depth_is_two_parameters(monkeypatch, read_stages, rule_stages):
-    """Changing machine.timing's READ_STAGES or RULE_STAGES changes the gateware and the
-    timing model together: the machine still matches the golden model, cycle for cycle."""
-    from machine import timing
-    monkeypatch.setattr(timing, "READ_STAGES", read_stages)
-    monkeypatch.setattr(timing, "RULE_STAGES", rule_stages)
+def test_the_pipeline_depth_is_two_parameters(read_stages, rule_stages):
+    """A design's read_stages and rule_stages change the gateware and the timing model
+    together: the machine still matches the golden model, cycle for cycle."""
     rng = np.random.default_rng(40 + 4 * read_stages + rule_stages)
     cfg = make_config((4, 3, 2), "codi-1bit", rng)
-    assert Design(cfg, 2).timing.pass_period == 12 + 6 + read_stages + rule_stages + 3
-    check_machine(cfg, 2, chromosomes_for(cfg, 1, rng, dense=True), rng, bursts=4, steps=(1, 3))
+    design = Design(cfg, 2, read_stages=read_stages, rule_stages=rule_stages)
+    assert design.timing.pass_period == 12 + 6 + read_stages + rule_stages + 3
+    check_machine(design, chromosomes_for(cfg, 1, rng, dense=True), rng, bursts=4, steps=(1, 3))

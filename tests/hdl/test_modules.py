@@ -12,12 +12,11 @@ from amaranth.sim import Simulator
 from amaranth import Cat
 
 from emulator import SignalState, grow
-from hdl import protocol as proto
+from machine import protocol as proto
 from hdl.modules import ModuleArray
 from host.device.protocol import Protocol
 from machine import Design, MachineConfig
 from machine.errors import ConfigError
-from machine.timing import Timing
 from gateware_check import chromosomes_for
 
 
@@ -73,7 +72,7 @@ def test_three_modules_overlap_and_each_matches_the_golden_model(preset, lanes):
     design = Design(cfg, lanes)
     K = 3
     array = ModuleArray(design, K)
-    p, timing, rng = Protocol(design), Timing(design), np.random.default_rng(11)
+    p, timing, rng = Protocol(design), design.timing, np.random.default_rng(11)
     segs = chromosomes_for(cfg, K, rng)
     drives = rng.integers(0, cfg.drive_max + 1, (K, cfg.n_inputs))
     steps = [7, 5, 6]
@@ -193,7 +192,7 @@ def test_a_module_takes_its_data_words_without_bubbles():
     # one word a cycle, so the module waits for none (STATUS waits 0, the model's count)
     cfg = MachineConfig("4x4x4")
     design = Design(cfg, 2)
-    p, timing, rng = Protocol(design), Timing(design), np.random.default_rng(8)
+    p, timing, rng = Protocol(design), design.timing, np.random.default_rng(8)
     segs = chromosomes_for(cfg, 1, rng)[0]
     words = grow(cfg, segs[None]).phenotype.words(cfg.preset.acc_bits)[0]
     reqs = [p.module(1), p.load_genotype(segs), p.status(), p.write_phenotype(words), p.status()]

@@ -17,7 +17,6 @@ from emulator.local_rule import reference_grow, reference_signal_step
 from hdl.machine import Machine
 from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design
-from machine.timing import PIPELINE_STAGES
 from gateware_check import chromosomes_for
 
 GEOMETRIES = [
@@ -123,5 +122,5 @@ def test_pass_period_between_passes():
 
     simulate(mach, tb)
     tm = mach.timing
-    assert tm.pass_period == 8 + 4 + PIPELINE_STAGES + 1
+    assert tm.pass_period == 8 + 4 + mach.design.pipeline_stages + 1 == 8 + 4 + 6 + 1
     assert seen == {1: 1 + tm.pass_period, 2: 1 + 2 * tm.pass_period, 5: 1 + 5 * tm.pass_period}

@@ -8,9 +8,8 @@ import pytest
 
 from machine import MachineConfig
 from machine.errors import ConfigError
-from machine import timing as timing_module
-from machine.timing import (INFO_WORDS, PIPELINE_STAGES, READ_STAGES, RULE_STAGES, STATUS_WORDS,
-                            Timing)
+from machine.design import READ_STAGES, RULE_STAGES
+from machine.protocol import INFO_WORDS, STATUS_WORDS
 from machine import Design
 
 
@@ -21,20 +20,36 @@ def cfg(size="8x8x8", n_in=4, n_ch=2, **kw):
 
 
 def test_pass_cycles_8x8x8_four_lanes():
-    t = Timing(Design(cfg(), 4))
+    d = Design(cfg(), 4)
+    t = d.timing
     assert (t.words, t.window_delay) == (128, 16)
     assert (READ_STAGES, RULE_STAGES) == (2, 2)
-    assert PIPELINE_STAGES == READ_STAGES + 1 + RULE_STAGES + 1 == 6
+    assert d.pipeline_stages == d.read_stages + 1 + d.rule_stages + 1 == 6
     assert (t.read_stages, t.rule_stages, t.pipeline_stages) == (2, 2, 6)
     assert t.pass_cycles == 128 + 16 + 6
     assert t.pass_period == 151
 
 
-def test_one_more_rule_stage_is_one_more_cycle_per_pass(monkeypatch):
-    t = Timing(Design(cfg(), 4))
-    before = t.pass_period
-    monkeypatch.setattr(timing_module, "RULE_STAGES", RULE_STAGES + 1)
+def test_one_more_rule_stage_is_one_more_cycle_per_pass():
+    before = Design(cfg(), 4).timing.pass_period
+    t = Design(cfg(), 4, rule_stages=RULE_STAGES + 1).timing
     assert t.rule_stages == RULE_STAGES + 1 and t.pass_period == before + 1
+
+
+def test_the_timing_is_built_once_per_design():
+    d = Design(cfg(), 4)
+    assert d.timing is d.timing
+    assert Design(cfg(), 4) == d and Design(cfg(), 4, read_stages=3) != d
+
+
+@pytest.mark.parametrize("kw,message", [
+    (dict(read_stages=0), "read_stages must be an integer in 1..4, not 0"),
+    (dict(rule_stages=4), "rule_stages must be an integer in 0..3, not 4"),
+    (dict(rule_stages=True), "rule_stages must be an integer in 0..3, not True"),
+])
+def test_pipeline_depths_are_checked(kw, message):
+    with pytest.raises(ConfigError, match=f"^{message}$"):
+        Design(cfg(), 4, **kw)
 
 
 @pytest.mark.parametrize("size,lanes,W,R", [
@@ -42,12 +57,12 @@ def test_one_more_rule_stage_is_one_more_cycle_per_pass(monkeypatch):
     ("24x24x24", 8, 1728, 72),
 ])
 def test_words_and_window_delay(size, lanes, W, R):
-    t = Timing(Design(cfg(size, 1, 1), lanes))
+    t = Design(cfg(size, 1, 1), lanes).timing
     assert (t.words, t.window_delay, t.pass_period) == (W, R, W + R + 7)
 
 
 def test_command_cycles():
-    t = Timing(Design(cfg("6x4x5", n_in=7, n_ch=3), 2))
+    t = Design(cfg("6x4x5", n_in=7, n_ch=3), 2).timing
     p = t.pass_period                                       # 60 + 12 + 7
     assert p == 79
     assert t.info() == INFO_WORDS + 2 == 10
@@ -67,7 +82,7 @@ def test_command_cycles():
 
 def test_more_lanes_fewer_cycles():
     c = cfg("8x8x8")
-    periods = [Timing(Design(c, L)).pass_period for L in (1, 2, 4, 8)]
+    periods = [Design(c, L).timing.pass_period for L in (1, 2, 4, 8)]
     assert periods == [512 + 64 + 7, 256 + 32 + 7, 128 + 16 + 7, 64 + 8 + 7]
 
 
@@ -79,11 +94,11 @@ def test_more_lanes_fewer_cycles():
 ])
 def test_bad_lanes(lanes, msg):
     with pytest.raises(ConfigError, match=msg):
-        Timing(Design(cfg(), lanes))
+        Design(cfg(), lanes)
 
 
 def test_bad_arguments():
-    t = Timing(Design(cfg(), 1))
+    t = Design(cfg(), 1).timing
     with pytest.raises(ConfigError, match="a GROW takes at least one tick"):
         t.grow(0)
     with pytest.raises(ConfigError, match="steps must be a non-negative integer, not -1"):
@@ -91,4 +106,4 @@ def test_bad_arguments():
     with pytest.raises(ConfigError, match="unknown command 'jump'"):
         t.command("jump")
     with pytest.raises(ConfigError, match="config must be a MachineConfig, not str"):
-        Timing(Design("8x8x8", 1))
+        Design("8x8x8", 1)

@@ -1,6 +1,6 @@
 """Shared checks of the gateware against the golden model (used by several test modules).
 
-``check_machine(cfg, lanes, chromosomes, ...)`` builds one ``Machine``, and for each
+``check_machine(design, chromosomes, ...)`` builds one ``Machine``, and for each
 chromosome loads it, grows it and runs bursts of signaling steps with random drives; after
 every command it compares the machine with ``emulator.grow`` / ``emulator.SignalState``
 (whole phenotype memory, ticks, channel sums) and the command's cycle count with
@@ -65,10 +65,12 @@ def _expect(cond, what):
         raise Mismatch(what)
 
 
-def check_machine(cfg, lanes, chromosomes, rng, bursts=10, steps=(1, 5), readback=True,
+def check_machine(design, chromosomes, rng, bursts=10, steps=(1, 5), readback=True,
                   vcd=None, log=None):
-    """Run every chromosome through one machine; returns a list of per-chromosome stats."""
-    mach = Machine(Design(cfg, lanes))
+    """Run every chromosome through one machine built for ``design``; returns a list of
+    per-chromosome stats."""
+    cfg = design.config
+    mach = Machine(design)
     timing = mach.timing
     ab = cfg.preset.acc_bits
     stats = []

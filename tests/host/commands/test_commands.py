@@ -248,7 +248,6 @@ def test_exports_are_written_atomically(tmp_path, capsys):
 def test_synth_json_is_written_atomically(tmp_path, monkeypatch, capsys):
     from host.toolchain import synth
     from machine import Design
-    from machine.timing import Timing
 
     def fake(cfg, lanes, *a, **k):
         return synth.SynthReport(
@@ -256,7 +255,7 @@ def test_synth_json_is_written_atomically(tmp_path, monkeypatch, capsys):
             lanes=lanes, cells=cfg.n_cells, luts=100, ffs=100, brams=1, carries=1, lutram=0,
             logic_used=200, logic_available=7680, bram_available=32, utilisation={},
             fmax_mhz=50.0, freq_mhz=100.0, seed=1, clock="clk", critical_path=None,
-            pass_period=Timing(Design(cfg, lanes)).pass_period,
+            pass_period=Design(cfg, lanes).timing.pass_period,
             yosys_flow="synth_ice40 -top cbm_machine", yosys_s=1.0, nextpnr_s=2.0)
     monkeypatch.setattr(synth, "synthesize", fake)
     monkeypatch.setattr(synth, "find_tool", lambda name: name)

@@ -1,10 +1,11 @@
-"""host.device.protocol: the host-side encoding and decoding of hdl.protocol (no simulation)."""
+"""host.device.protocol: the host-side encoding and decoding of machine.protocol (no simulation)."""
 
 import numpy as np
 import pytest
 
-from hdl import protocol as proto
-from host.device.protocol import GrowResult, Protocol, ProtocolError, Status
+from machine import protocol as proto
+from host.device.protocol import Protocol, ProtocolError
+from machine.protocol import GrowAck, Status
 from machine import Design, MachineConfig, machine_config, timing
 from machine.errors import ChromosomeError, ConfigError, InputError
 
@@ -35,8 +36,8 @@ def test_response_lengths(p):
 
 
 def test_decoding(p):
-    assert p.grow().decode([0x20000000 | 1 << 16 | 12]) == GrowResult(12, True)
-    assert p.grow().decode([0x20000000 | 256]) == GrowResult(256, False)
+    assert p.grow().decode([0x20000000 | 1 << 16 | 12]) == GrowAck(12, True)
+    assert p.grow().decode([0x20000000 | 256]) == GrowAck(256, False)
     out = p.read_outputs().decode([5, 0xFFFFFFFD, 0x22000000])
     assert out.tolist() == [5, -3] and out.dtype == np.int64
     st = p.status().decode([7 | 1 << 16 | 1 << 17, 0x89ABCDEF, 0x1234, 0x11111111, 0x22222222,

@@ -6,7 +6,7 @@ bytes dropped and corrupted on purpose in both directions (detected and repaired
 import numpy as np
 import pytest
 
-from hdl import serial_format as fmt
+from machine import serial_format as fmt
 from host.device import DeviceBackend, DeviceError, open_device
 from host.device.registry import check_device
 from host.device.serial import parse_serial_spec

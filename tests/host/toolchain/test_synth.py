@@ -11,7 +11,6 @@ import os
 import pytest
 
 from machine.errors import CbmError, ConfigError
-from machine.timing import Timing
 from host.toolchain import synth
 from machine import machine_config
 from host.commands.cli import main
@@ -200,7 +199,7 @@ def _fake_report(cfg, lanes, fmax, modules=1):
         lanes=lanes, cells=cfg.n_cells, luts=800 + 500 * lanes, ffs=600 + 300 * lanes,
         brams=2 * lanes, carries=100, lutram=0, logic_used=1000 + 700 * lanes,
         logic_available=7680, bram_available=32, utilisation={}, fmax_mhz=fmax, freq_mhz=100.0,
-        seed=1, clock="clk", critical_path=None, pass_period=Timing(Design(cfg, lanes)).pass_period,
+        seed=1, clock="clk", critical_path=None, pass_period=Design(cfg, lanes).timing.pass_period,
         yosys_flow="synth_ice40 -top cbm_machine", yosys_s=1.0, nextpnr_s=2.0, modules=modules)
 
 
@@ -239,9 +238,9 @@ def test_cbm_synth_table_and_max_lanes(fake_tools, capsys, tmp_path):
         n = r["lanes"]
         assert r["peak_updates_per_s"] == pytest.approx(n * (50.0 + n) * 1e6)
         assert r["effective_updates_per_s"] == pytest.approx(
-            Timing(Design(cfg, n)).cell_updates_per_cycle() * (50.0 + n) * 1e6)
+            Design(cfg, n).timing.cell_updates_per_cycle() * (50.0 + n) * 1e6)
     row = next(ln for ln in out.splitlines() if ln.split()[:1] == ["4"])
-    eff = f"{Timing(Design(cfg, 4)).cell_updates_per_cycle() * 54e6:.2e}".replace("e+0", "e")
+    eff = f"{Design(cfg, 4).timing.cell_updates_per_cycle() * 54e6:.2e}".replace("e+0", "e")
     assert row.split() == ["4", "2800", "1800", "8", "49.5", "25.0", "54.0", "2.16e8", eff, "3"]
 
 
@@ -258,7 +257,7 @@ def test_cbm_synth_modules_multiply_the_figures(fake_tools, capsys, tmp_path):
     assert doc["modules"] == r["modules"] == 3
     assert r["peak_updates_per_s"] == pytest.approx(3 * 2 * 52.0 * 1e6)
     assert r["effective_updates_per_s"] == pytest.approx(
-        3 * Timing(Design(cfg, 2)).cell_updates_per_cycle() * 52.0 * 1e6)
+        3 * Design(cfg, 2).timing.cell_updates_per_cycle() * 52.0 * 1e6)
     assert "peak = modules x lanes x Fmax" in out
 
 
@@ -305,7 +304,7 @@ def test_cbm_synth_real_run_ice40(capsys, tmp_path):
     assert [r["logic_used"], r["logic_available"]] == list(rep["utilisation"]["ICESTORM_LC"])
     assert r["logic_available"] == 7680 and r["logic_used"] >= r["luts"]
     assert r["utilisation"]["SB_IO"][0] == 73                  # every port bit on a pin
-    assert r["pass_period"] == Timing(Design(cfg, 1)).pass_period
+    assert r["pass_period"] == Design(cfg, 1).timing.pass_period
     assert r["effective_updates_per_s"] == pytest.approx(
         8 / r["pass_period"] * r["fmax_mhz"] * 1e6)
     assert doc["part"] == "iCE40 HX8K" and doc["tools"]["yosys"].startswith("Yosys ")

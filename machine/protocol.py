@@ -1,4 +1,9 @@
-"""The machine's host protocol: the wire format (opcodes, word layouts; no gateware here).
+"""The machine's host protocol: the wire format between host and gateware.
+
+The one definition of the contract both sides take: opcodes, word layouts, the INFO and
+STATUS words and their decoding, how many data words a command carries.  The gateware
+(``hdl``) emits and parses these words; the host's encoder (``host.device.protocol``), the
+golden-model devices and the timing model (``machine.timing``) read them from here.
 
 The machine (``hdl.machine.Machine``) has two 32-bit streams: ``cmd`` (host -> machine) and
 ``rsp`` (machine -> host, each word with a ``last`` flag).  The host sends a command word,
@@ -36,20 +41,24 @@ channel's cells' activity (an axon's or dendrite's ``sig``; a neuron's firing, +
 ``neuron_activity = "input"`` its signed input sum, up to ``activity_max`` in magnitude).  ``docs/machine.md`` gives the full table,
 including the INFO and STATUS words.
 
-This module is the wire format the gateware owns: opcodes, word layouts, the INFO words.
-The host-side encoder and decoder is ``host.device.protocol``.
 """
 
-from machine.checks import check_int
-from machine.errors import ConfigError, InputError
-from machine.phenotype import word_bits
+from dataclasses import dataclass
+from enum import IntEnum
+
+from .checks import check_int
+from .config import NeuronActivity
+from .errors import ConfigError, InputError
+from .phenotype import word_bits
 
 __all__ = [
     "WORD_BITS", "PROTOCOL_VERSION", "MAGIC", "MAX_STEPS",
     "OP_INFO", "OP_STATUS", "OP_LOAD_GENOTYPE", "OP_WRITE_PHENOTYPE", "OP_READ_PHENOTYPE",
-    "OP_GROW", "OP_SIGNAL", "OP_READ_OUTPUTS", "OP_MODULE", "OP_ERROR", "MAX_MODULES", "OPCODES", "STATUS_WORDS",
+    "OP_GROW", "OP_SIGNAL", "OP_READ_OUTPUTS", "OP_MODULE", "OP_ERROR", "MAX_MODULES", "Opcode", "STATUS_WORDS",
     "INFO_WORDS", "STABLE_BIT", "GROWN_BIT", "CYCLE_BITS", "MAX_CHANNEL_CELLS", "channel_bits",
-    "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT", "check_modules", "data_words", "command_word", "split_word", "info_words",
+    "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT",
+    "check_modules", "data_words", "command_word", "split_word", "info_words", "GrowAck",
+    "decode_grow", "Status", "decode_status",
 ]
 
 
@@ -60,24 +69,27 @@ MAGIC = 0x43424D00 | PROTOCOL_VERSION
 #: the largest K of one SIGNAL command
 MAX_STEPS = 0xFFFF
 
-OP_INFO = 0x01
-OP_STATUS = 0x02
-OP_LOAD_GENOTYPE = 0x10
-OP_WRITE_PHENOTYPE = 0x11
-OP_READ_PHENOTYPE = 0x12
-OP_GROW = 0x20
-OP_SIGNAL = 0x21
-OP_READ_OUTPUTS = 0x22
-OP_MODULE = 0x30
-#: acknowledge opcode of an unknown command (its result is the unknown opcode)
-OP_ERROR = 0xFF
+class Opcode(IntEnum):
+    """The command opcodes (the top byte of a command word and of its acknowledge)."""
+
+    INFO = 0x01
+    STATUS = 0x02
+    LOAD_GENOTYPE = 0x10
+    WRITE_PHENOTYPE = 0x11
+    READ_PHENOTYPE = 0x12
+    GROW = 0x20
+    SIGNAL = 0x21
+    READ_OUTPUTS = 0x22
+    MODULE = 0x30
+    #: acknowledge opcode of an unknown command (its result is the unknown opcode)
+    ERROR = 0xFF
+
+
+#: the opcodes as plain ints, for the gateware's case patterns
+OP_INFO, OP_STATUS, OP_LOAD_GENOTYPE, OP_WRITE_PHENOTYPE, OP_READ_PHENOTYPE, OP_GROW, \
+    OP_SIGNAL, OP_READ_OUTPUTS, OP_MODULE, OP_ERROR = (int(op) for op in Opcode)
 #: most modules of one module array (``MODULE``'s argument and the error ack's count field)
 MAX_MODULES = 256
-OPCODES = {
-    "info": OP_INFO, "status": OP_STATUS, "load_genotype": OP_LOAD_GENOTYPE,
-    "write_phenotype": OP_WRITE_PHENOTYPE, "read_phenotype": OP_READ_PHENOTYPE,
-    "grow": OP_GROW, "signal": OP_SIGNAL, "read_outputs": OP_READ_OUTPUTS, "module": OP_MODULE,
-}
 
 #: STATUS: [ticks | stable << 16 | grown << 17, cycles[31:0], cycles[47:32],
 #: accepted[31:0], done[31:0], accepted[47:32] | done[47:32] << 16, waits]: the cycle
@@ -103,7 +115,7 @@ def activity_max(config):
     its weighted input sum, at most its number of dendrite directions: 4 with two axon
     directions (``dual_axon``), 5 with one.
     """
-    if config.neuron_activity == "input":
+    if config.neuron_activity is NeuronActivity.INPUT:
         return 6 - (2 if config.preset.dual_axon else 1)
     return 1
 
@@ -116,7 +128,7 @@ def cell_burst_max(config):
     leaves a sig in -1..1, but a state written by WRITE_PHENOTYPE may hold the 2-bit sig -2,
     so in the first step after it a neuron's input sum can reach twice ``activity_max``.
     """
-    extra = activity_max(config) if config.neuron_activity == "input" else 0
+    extra = activity_max(config) if config.neuron_activity is NeuronActivity.INPUT else 0
     return MAX_STEPS * activity_max(config) + extra
 
 
@@ -186,8 +198,49 @@ def info_words(design):
     p = config.preset
     X, Y, Z = config.size
     w5 = (int(p.dual_axon) | int(p.sign_mask) << 1 | int(p.wrap_x) << 2 | int(p.wrap_y) << 3
-          | int(config.neuron_activity == "input") << ACTIVITY_INPUT_BIT
+          | int(config.neuron_activity is NeuronActivity.INPUT) << ACTIVITY_INPUT_BIT
           | p.growth_period << 8 | p.segment_bits << 16 | word_bits(p.acc_bits) << 24)
     w6 = config.n_inputs | config.n_channels << 16
     w7 = config.max_growth_ticks | config.drive_bits << 16 | channel_bits(config) << 24
     return [MAGIC, X, Y, Z, lanes, w5, w6, w7]
+
+
+@dataclass(frozen=True)
+class GrowAck:
+    """GROW's acknowledge: the ticks growth took, and whether it reached a fixed point."""
+
+    ticks: int
+    stable: bool
+
+
+def decode_grow(result):
+    """The ``GrowAck`` in GROW's acknowledge ``result`` (its low 24 bits)."""
+    return GrowAck(ticks=result & 0xFFFF, stable=bool(result >> STABLE_BIT & 1))
+
+
+@dataclass(frozen=True)
+class Status:
+    """One machine's STATUS answer."""
+
+    #: ticks the last GROW took, and whether it reached a fixed point
+    ticks: int
+    stable: bool
+    #: a GROW has completed since the last LOAD_GENOTYPE
+    grown: bool
+    #: the machine's cycle counter when the STATUS command was accepted
+    cycles: int
+    #: ... when the command before the STATUS was accepted and when its done rose
+    last_accepted: int = None
+    last_done: int = None
+    #: ... and the cycles it waited on the host (``last_done - last_accepted - last_waits``
+    #: is the timing model's count whatever the host's speed)
+    last_waits: int = None
+
+
+def decode_status(words):
+    """The ``Status`` in STATUS's ``STATUS_WORDS`` response words (before the ack)."""
+    w0, lo, hi, acc_lo, done_lo, his, waits = words
+    return Status(ticks=w0 & 0xFFFF, stable=bool(w0 >> STABLE_BIT & 1),
+                  grown=bool(w0 >> GROWN_BIT & 1), cycles=lo | (hi & 0xFFFF) << 32,
+                  last_accepted=acc_lo | (his & 0xFFFF) << 32,
+                  last_done=done_lo | (his >> 16 & 0xFFFF) << 32, last_waits=waits)
