@@ -77,6 +77,13 @@ class Design:
         """Memory words: ``W = N / L`` (one word holds ``L`` cells)."""
         return self._config.n_cells // self._lanes
 
+    def describe(self, modules=1):
+        """The design in words: "8x8x8 cho-song with 4 lanes" (``modules`` of them)."""
+        X, Y, Z = self._config.size
+        L = self._lanes
+        what = f"{X}x{Y}x{Z} {self._config.preset.name} with {L} lane{'s' if L != 1 else ''}"
+        return what if modules == 1 else f"{modules} modules of {what}"
+
     def _key(self):
         return (self._lanes, self._read_stages, self._rule_stages)
 

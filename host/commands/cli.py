@@ -27,6 +27,29 @@ COMMANDS = {
 
 
 class _Parser(argparse.ArgumentParser):
+    """An argument parser that errs in one line and knows its options: ``value_options``
+    (those taking one value), ``option_strings`` (every option), ``subparsers`` (the parsers
+    of its subcommands, as ``build_parser`` adds them)."""
+
+    def __init__(self, *args, **kwargs):
+        self.value_options, self.option_strings, self.subparsers = set(), set(), []
+        super().__init__(*args, **kwargs)
+
+    def _note(self, action):
+        self.option_strings.update(action.option_strings)
+        if action.option_strings and action.nargs is None:       # one value (not a flag)
+            self.value_options.update(o for o in action.option_strings if o.startswith("--"))
+        return action
+
+    def add_argument(self, *args, **kwargs):
+        return self._note(super().add_argument(*args, **kwargs))
+
+    def add_argument_group(self, *args, **kwargs):
+        group = super().add_argument_group(*args, **kwargs)
+        add = group.add_argument
+        group.add_argument = lambda *a, **k: self._note(add(*a, **k))
+        return group
+
     def error(self, message):
         """One line (no usage block), exit status 2."""
         message = " ".join(str(message).split())
@@ -49,12 +72,9 @@ def _value_options(parser):
     todo = [parser]
     while todo:
         p = todo.pop()
-        for a in p._actions:
-            every.update(a.option_strings)
-            if a.option_strings and a.nargs is None and not isinstance(a, argparse._VersionAction):
-                takes.update(o for o in a.option_strings if o.startswith("--"))
-            if isinstance(a, argparse._SubParsersAction):
-                todo.extend(a.choices.values())
+        takes |= p.value_options
+        every |= p.option_strings
+        todo.extend(p.subparsers)
     return takes, every
 
 
@@ -91,6 +111,7 @@ def build_parser():
                 continue                      # command not built (yet)
             raise
         p = sub.add_parser(name, help=help_, description=(mod.__doc__ or help_).strip().splitlines()[0])
+        parser.subparsers.append(p)
         mod.configure(p)
         p.set_defaults(_main=mod.main)
     return parser

@@ -34,17 +34,30 @@ def _lanes(case, lanes):
     return lanes if case.config.size[0] % lanes == 0 else 1
 
 
+#: where ``--replay`` runs the vectors: the devices, and Icarus Verilog
+SIMULATORS = ("emulator", "sim", "verilator", "icarus")
+
+
+def _replay(case, simulator, lanes):
+    """Mismatches of one case on one simulator (empty list = pass)."""
+    if simulator == "icarus":
+        from host.toolchain.icarus import run_icarus
+        ok, msg = run_icarus(case, lanes)
+        return [] if ok else [msg]
+    from host.device.vector_check import replay_case
+    return replay_case(case, simulator, lanes)
+
+
 def main(args):
     check_int(args.lanes, "--lanes", lo=1, error=CbmError)
     replay = "emulator" if args.check else args.replay
     if replay:
-        from host.device.vector_check import SIMULATORS, replay_case
         if replay not in SIMULATORS:
             raise CbmError(f"unknown simulator {replay!r}; simulators: {', '.join(SIMULATORS)}")
         failed = 0
         for case in _cases(args):
             lanes = _lanes(case, args.lanes) if replay != "emulator" else 1
-            problems = replay_case(case, replay, lanes)
+            problems = _replay(case, replay, lanes)
             note = f" ({lanes} lane{'s' if lanes > 1 else ''})" if replay != "emulator" else ""
             print(f"{case.name}{note}: {'ok' if not problems else 'FAIL: ' + problems[0]}")
             failed += bool(problems)

@@ -1,10 +1,11 @@
-"""Replay the golden vectors (``sim_vectors/``) on any of the project's simulators.
+"""Replay the golden vectors (``sim_vectors/``) on the devices.
 
 ``emulator``: the golden model itself; ``sim``: the gateware in Amaranth's simulator;
-``verilator``: the generated Verilog compiled with Verilator; ``icarus``: the generated
-Verilog with the self-checking test bench ``host/toolchain/replay_tb.v`` under Icarus Verilog.  The
-hardware back ends are driven through the host protocol: load, grow (ticks, stable and the
-grown phenotype compared), then every burst (channel sums and the phenotype after it).
+``verilator``: the generated Verilog compiled with Verilator.  The hardware back ends are
+driven through the host protocol: load, grow (ticks, stable and the grown phenotype
+compared), then every burst (channel sums and the phenotype after it).  (The fourth
+simulator of ``cbm vectors --replay``, Icarus Verilog, is an outside tool:
+``host.toolchain.icarus``.)
 """
 
 import numpy as np
@@ -15,7 +16,8 @@ from machine import Design
 
 __all__ = ["SIMULATORS", "replay_case"]
 
-SIMULATORS = ("emulator", "sim", "verilator", "icarus")
+#: the devices the vectors replay on
+SIMULATORS = ("emulator", "sim", "verilator")
 
 
 def _on_device(case, device, lanes):
@@ -51,8 +53,4 @@ def replay_case(case, simulator="emulator", lanes=1):
         return check_case(case)
     if simulator in ("sim", "verilator"):
         return _on_device(case, simulator, lanes)
-    if simulator == "icarus":
-        from host.toolchain.icarus import run_icarus
-        ok, msg = run_icarus(case, lanes)
-        return [] if ok else [msg]
     raise ConfigError(f"unknown simulator {simulator!r}; simulators: {', '.join(SIMULATORS)}")

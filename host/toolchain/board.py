@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 from machine import Design
 from machine.errors import ConfigError
 
-from .synth import SynthError, _describe, check_fit, find_part, find_tool, parse_nextpnr_report
+from .synth import SynthError, check_fit, find_part, find_tool, parse_nextpnr_report
 
 __all__ = ["BOARDS", "Board", "BoardReport", "build_board", "find_board"]
 
@@ -139,7 +139,7 @@ def build_board(board, design, out_dir, freq_mhz=None, baud=115200, seed=1):
     seconds = time.monotonic() - t0
     with open(os.path.join(out_dir, "report.json")) as f:
         rep = parse_nextpnr_report(f.read())
-    what = _describe(design.config, design.lanes)
+    what = design.describe()
     check_fit(rep["utilisation"], what, t.name, p.name)
     bit = os.path.join(out_dir, f"{NAME}.bit" if b.target == "ecp5" else f"{NAME}.bin")
     if not os.path.exists(bit):

@@ -454,12 +454,6 @@ class SynthReport:
         return d
 
 
-def _describe(config, lanes, modules=1):
-    X, Y, Z = config.size
-    what = f"{X}x{Y}x{Z} {config.preset.name} with {lanes} lane{'s' if lanes != 1 else ''}"
-    return what if modules == 1 else f"{modules} modules of {what}"
-
-
 def _run(argv, cwd, log):
     """Run a tool in ``cwd``; its exit status, its log and output, and the seconds taken."""
     t0 = time.monotonic()
@@ -509,7 +503,7 @@ def synthesize(config, lanes=1, target="ice40", part=None, package=None, freq_mh
 
     from hdl.verilog import DEFAULT_NAME, convert  # Amaranth only when synthesising
     text = convert(design, modules=modules)
-    what = _describe(config, lanes, modules)
+    what = design.describe(modules)
 
     if out_dir is None:
         with tempfile.TemporaryDirectory(prefix="cbm-synth-") as tmp:
