@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["check_int", "check_number", "check_choice", "known_fields"]
+__all__ = ["check_int", "check_number", "check_probability", "check_choice", "known_fields"]
 
 
 def check_int(value, name, lo=None, hi=None, error=ConfigError):
@@ -45,6 +45,17 @@ def check_number(value, name, lo, hi, error=ConfigError):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
             or not math.isfinite(value) or not lo <= value <= hi:
         raise error(f"{name} must be a number in {lo:g}..{hi:g}, not {value!r}")
+    return float(value)
+
+
+def check_probability(value, name, error=ConfigError):
+    """``value`` as a ``float`` if it is a real number (not a bool) in [0, 1].
+
+    Message: "NAME must be a probability in [0, 1], not VALUE".
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not 0 <= value <= 1:
+        raise error(f"{name} must be a probability in [0, 1], not {value!r}")
     return float(value)
 
 

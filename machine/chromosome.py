@@ -13,7 +13,7 @@ import numpy as np
 
 from .config import MachineConfig
 from .errors import ChromosomeError, ConfigError, FileFormatError
-from .checks import check_int
+from .checks import check_int, check_probability
 from .files import read_json, read_npz, write_json, write_npz
 from .geometry import parse_size
 from .presets import get_preset
@@ -65,10 +65,8 @@ def random_chromosomes(config: MachineConfig, n, rng, growth_bit_probability=Non
     pg = p.growth_bit_probability if growth_bit_probability is None else growth_bit_probability
     ps = p.seed_probability if seed_probability is None else seed_probability
     pe = p.excitatory_probability if excitatory_probability is None else excitatory_probability
-    for name, v in (("growth_bit_probability", pg), ("seed_probability", ps),
-                    ("excitatory_probability", pe)):
-        if not isinstance(v, (int, float)) or not 0 <= v <= 1:
-            raise ChromosomeError(f"{name} must be a probability in [0, 1], not {v!r}")
+    pg, ps, pe = (check_probability(v, name, ChromosomeError) for name, v in (
+        ("growth_bit_probability", pg), ("seed_probability", ps), ("excitatory_probability", pe)))
     n = check_int(n, "number of chromosomes", lo=0, error=ChromosomeError)
     rng = np.random.default_rng(rng)
     N = config.n_cells

@@ -8,6 +8,7 @@ the paper's ``cho-song`` variant and the CBM's ``codi-1bit``.
 
 from dataclasses import dataclass, replace, asdict
 
+from .checks import check_int, check_probability
 from .errors import ConfigError
 
 __all__ = ["Preset", "PRESETS", "EARLIER_SEED_PROBABILITY", "get_preset", "preset_names"]
@@ -53,21 +54,18 @@ class Preset:
             raise ConfigError("growth_schedule must have at least one axon tick and one dendrite tick")
         object.__setattr__(self, "growth_schedule", sched)
         lat = tuple(self.seed_lattice)
-        if len(lat) != 3 or any(not isinstance(v, int) or isinstance(v, bool) or v < 1 for v in lat):
+        if len(lat) != 3 or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in lat):
             raise ConfigError("seed_lattice must be three positive integers")
         object.__setattr__(self, "seed_lattice", lat)
-        if not isinstance(self.acc_bits, int) or not 3 <= self.acc_bits <= 8:
-            raise ConfigError(f"acc_bits must be an integer in 3..8, not {self.acc_bits!r}")
+        object.__setattr__(self, "acc_bits", check_int(self.acc_bits, "acc_bits", 3, 8))
         lo, hi = self.acc_min, self.acc_max
-        if not isinstance(self.threshold, int) or not lo <= self.threshold < hi:
-            raise ConfigError(f"threshold must be an integer in {lo}..{hi - 1}, not {self.threshold!r}")
-        if not isinstance(self.reset_below, int) or not lo <= self.reset_below <= self.threshold:
-            raise ConfigError(
-                f"reset_below must be an integer in {lo}..threshold ({self.threshold}), not {self.reset_below!r}")
+        object.__setattr__(self, "threshold", check_int(self.threshold, "threshold", lo, hi - 1))
+        if isinstance(self.reset_below, bool) or not isinstance(self.reset_below, int) \
+                or not lo <= self.reset_below <= self.threshold:
+            raise ConfigError(f"reset_below must be an integer in {lo}..threshold "
+                              f"({self.threshold}), not {self.reset_below!r}")
         for pname in ("growth_bit_probability", "seed_probability", "excitatory_probability"):
-            p = getattr(self, pname)
-            if not isinstance(p, (int, float)) or not 0.0 <= p <= 1.0:
-                raise ConfigError(f"{pname} must be a probability in [0, 1], not {p!r}")
+            object.__setattr__(self, pname, check_probability(getattr(self, pname), pname))
 
     # derived values -------------------------------------------------------------------
     @property

@@ -59,6 +59,11 @@ def test_replace_returns_validated_copy():
     (dict(threshold=15), "threshold"),          # must be < acc_max so that a neuron can fire
     (dict(threshold=-17), "threshold"),
     (dict(threshold=2.5), "threshold"),
+    (dict(threshold=True), "threshold must be an integer in -16..14, not True"),   # a bool is no number
+    (dict(acc_bits=True), "acc_bits"),
+    (dict(reset_below=False), "reset_below"),
+    (dict(seed_lattice=(True, 1, 1)), "seed_lattice"),
+    (dict(seed_probability=True), "seed_probability must be a probability"),
     (dict(reset_below=3), "reset_below"),       # above the threshold
     (dict(reset_below=-17), "reset_below"),
     (dict(seed_lattice=(0, 1, 1)), "seed_lattice"),
