@@ -8,81 +8,23 @@ continues an interrupted run exactly; results do not depend on ``--workers`` or 
 import os
 
 from machine.errors import ConfigError
-from machine.presets import preset_names
-from host.robot.interface import InterfaceParams
-from host.robot.trials import TrialParams
-from machine.config import NeuronActivity
+from machine.params import Params
 from host.device import DEVICES
-from host.robot.episode import EpisodeParams
 from host.evolution.champion import run_champion
 from host.evolution.experiment import EvolutionConfig, run_evolution
-from host.evolution.ga import GAParams, SELECTIONS
 from host.evolution.runfolder import GENERATION_FOLDERS, RunFolder, RunFolderError
-from host.robot.world import DEFAULT_WORLD, world_names
 from host.evolution.cluster import DEFAULT_TIMEOUT
 from host.evolution.experiment import check_dask_timeout
-from machine.geometry import parse_size
+from host.commands.options import add_param_options, default_text, param_options, params_from_options
 
-#: option -> (where it lives in EvolutionConfig.to_dict(), default)
-RESULT_OPTIONS = {
-    "generations": (("generations",), 30),
-    "population": (("ga", "population"), GAParams.population),
-    "seed": (("seed",), 0),
-    "mutation_rate": (("ga", "mutation_rate"), GAParams.mutation_rate),
-    "crossover_rate": (("ga", "crossover_rate"), GAParams.crossover_rate),
-    "elites": (("ga", "elites"), GAParams.elites),
-    "max_samples": (("episode", "max_samples"), EpisodeParams.max_samples),
-    "burst_steps": (("episode", "interface", "burst_steps"), InterfaceParams.burst_steps),
-    "output_size": (("episode", "interface", "output_size"), InterfaceParams.output_size),
-    "size": (("episode", "interface", "size"), "8x8x8"),
-    "preset": (("episode", "interface", "preset"), InterfaceParams.preset),
-    "world": (("world", "name"), DEFAULT_WORLD),
-    "neuron_activity": (("episode", "interface", "neuron_activity"), InterfaceParams.neuron_activity),
-    "trials": (("episode", "trials", "trials"), TrialParams.trials),
-    "selection": (("ga", "selection"), GAParams.selection),
-    "tournament_size": (("ga", "tournament_size"), GAParams.tournament_size),
-    "seed_probability": (("ga", "seed_probability"), GAParams.seed_probability),
-}
-#: recorded only when not the default (GAParams.to_dict), so older run folders stay valid
-_OMITTED_WHEN_DEFAULT = {"selection", "tournament_size"}
+#: the options that set the experiment: every parameter of ``EvolutionConfig`` (and of the
+#: parameter classes inside it) declared with ``option=True``, as ``(dest, path, spec, owner)``
+RESULT_OPTIONS = param_options(EvolutionConfig)
 
 
 def configure(p):
-    g = p.add_argument_group("experiment (recorded in the run folder)")
-    g.add_argument("--generations", type=int, help="generations to run (default 30)")
-    g.add_argument("--population", type=int, help="population size (default 100)")
-    g.add_argument("--seed", type=int, help="run seed (default 0)")
-    g.add_argument("--world", help=f"packaged world ({', '.join(world_names())}) or a world .json "
-                                   f"file (default {DEFAULT_WORLD})")
-    g.add_argument("--mutation-rate", type=float, help=f"per-segment mutation probability "
-                   f"(default {GAParams.mutation_rate})")
-    g.add_argument("--crossover-rate", type=float, help=f"pair crossover probability "
-                   f"(default {GAParams.crossover_rate})")
-    g.add_argument("--elites", type=int, help=f"best individuals kept unchanged (default {GAParams.elites})")
-    g.add_argument("--selection", choices=SELECTIONS,
-                   help=f"who breeds: half (the better half, each parent copied equally often: "
-                        f"the paper's) or tournament (the best of --tournament-size random "
-                        f"individuals, for each child) (default {GAParams.selection})")
-    g.add_argument("--tournament-size", type=int, help=f"individuals per tournament "
-                   f"(default {GAParams.tournament_size})")
-    g.add_argument("--seed-probability", type=float,
-                   help="probability that a random segment (generation 0, mutation) seeds a "
-                        "neuron (default the preset's: 0.2 for cho-song)")
-    g.add_argument("--max-samples", type=int, help=f"sensor samples per evaluation "
-                   f"(default {EpisodeParams.max_samples})")
-    g.add_argument("--burst-steps", type=int, help=f"signaling steps per sensor sample "
-                   f"(default {InterfaceParams.burst_steps})")
-    g.add_argument("--output-size", type=int, help=f"side of each wheel's square of output cells, "
-                   f"centred on the top (left wheel) and bottom (right wheel) faces "
-                   f"(default {InterfaceParams.output_size})")
-    g.add_argument("--size", help="CoDi box XxYxZ (default 8x8x8)")
-    g.add_argument("--preset", choices=preset_names(), help="CoDi preset (default cho-song)")
-    g.add_argument("--neuron-activity", choices=[a.value for a in NeuronActivity],
-                   help=f"what an output neuron gives its wheel: input (its signed input: -5, 0 "
-                        f"or +5) or fired (+1 a firing: 0 or +5) "
-                        f"(default {InterfaceParams.neuron_activity})")
-    g.add_argument("--trials", type=int, help=f"trials per individual, from jittered start poses "
-                   f"(default {TrialParams.trials})")
+    add_param_options(p.add_argument_group("experiment (recorded in the run folder)"),
+                      EvolutionConfig)
     r = p.add_argument_group("run")
     r.add_argument("--out", help="run folder to create (default runs/seed-S)")
     r.add_argument("--resume", metavar="DIR", help="continue the interrupted run in DIR")
@@ -99,37 +41,30 @@ def configure(p):
     r.add_argument("--no-progress", action="store_true", help="no progress display")
 
 
-def _get(d, path):
-    for k in path:
-        d = d[k]
-    return d
-
-
 def _given(args):
-    return {k: getattr(args, k) for k in RESULT_OPTIONS if getattr(args, k) is not None}
+    """``{path: value}`` of the experiment options given on the command line."""
+    return {path: getattr(args, dest) for dest, path, _, _ in RESULT_OPTIONS
+            if getattr(args, dest) is not None}
 
 
 def build_config(args):
-    if args.size is not None:
-        parse_size(args.size, "--size")
-    v = {k: (_given(args).get(k, default)) for k, (_, default) in RESULT_OPTIONS.items()}
-    iface = InterfaceParams(size=v["size"], preset=v["preset"], burst_steps=v["burst_steps"],
-                            output_size=v["output_size"], neuron_activity=v["neuron_activity"])
-    episode = EpisodeParams(interface=iface, max_samples=v["max_samples"],
-                            trials=TrialParams(trials=v["trials"]))
-    ga = GAParams(population=v["population"], mutation_rate=v["mutation_rate"],
-                  crossover_rate=v["crossover_rate"], elites=v["elites"], selection=v["selection"],
-                  tournament_size=v["tournament_size"], seed_probability=v["seed_probability"])
-    return EvolutionConfig(episode, ga, v["world"], v["generations"], v["seed"])
+    return params_from_options(EvolutionConfig, _given(args))
 
 
-def _recorded(doc, k):
-    """Option ``k``'s value in a configuration's JSON form (its default where the form
-    leaves it out)."""
-    path, default = RESULT_OPTIONS[k]
-    if k in _OMITTED_WHEN_DEFAULT:
-        return _get(doc, path[:-1]).get(path[-1], default)
-    return _get(doc, path)
+def _recorded(doc, path, owner):
+    """The JSON value at ``path`` in a configuration's JSON form (the parameter's default
+    where the form leaves it out)."""
+    for k in path[:-1]:
+        doc = doc[k]
+    if path[-1] in doc:
+        return doc[path[-1]]
+    value = owner.default_of(path[-1])
+    return value.to_dict() if isinstance(value, Params) else default_text(value)
+
+
+def _shown(value):
+    """A recorded value as a message quotes it (a world by its name)."""
+    return value["name"] if isinstance(value, dict) and "name" in value else value
 
 
 def _check_resume(args):
@@ -140,16 +75,18 @@ def _check_resume(args):
     folder = RunFolder(args.resume)
     stored = EvolutionConfig.from_dict(folder.read_config(), folder.file("config.json")).to_dict()
     new = build_config(args).to_dict()
-    for k in given:
+    for dest, path, _, owner in RESULT_OPTIONS:
+        if path not in given:
+            continue
         try:
-            old_v = _recorded(stored, k)
+            old_v = _recorded(stored, path, owner)
         except (KeyError, TypeError, AttributeError):
             raise RunFolderError(f"{args.resume}/config.json is not an evolution configuration") from None
-        new_v = _recorded(new, k)
-        if old_v != new_v:
-            opt = "--" + k.replace("_", "-")
-            raise RunFolderError(f"{args.resume} was run with {opt} {old_v}, not {given[k]}; "
-                                 f"resume it without {opt} or start a new run with --out")
+        if old_v != _recorded(new, path, owner):
+            opt = "--" + dest.replace("_", "-")
+            raise RunFolderError(f"{args.resume} was run with {opt} {_shown(old_v)}, not "
+                                 f"{given[path]}; resume it without {opt} or start a new run "
+                                 f"with --out")
 
 
 def _written(folder, rels):

@@ -9,12 +9,15 @@ value is a ``ConfigError`` (``cbm`` prints it as one line and exits 2).
 """
 
 import re
+from enum import Enum
 
 from machine.errors import ConfigError
+from machine.params import params_of
 
 from machine import machine_config
 
-__all__ = ["add_machine_options", "config_from_args", "parse_cell", "parse_lanes"]
+__all__ = ["add_machine_options", "config_from_args", "parse_cell", "parse_lanes",
+           "param_options", "add_param_options", "params_from_options"]
 
 
 def add_machine_options(p, size_default="8x8x8", preset_default="cho-song",
@@ -80,3 +83,53 @@ def robot_io_config(cfg):
     from host.robot.interface import BrainInterface, InterfaceParams
     return BrainInterface(InterfaceParams(size=cfg.size, preset=cfg.preset.name,
                                           max_growth_ticks=cfg.max_growth_ticks)).config
+
+
+# --- options derived from declared parameters (machine.params) -----------------------------
+
+def param_options(cls, path=()):
+    """``[(dest, path, spec, owner)]``: the options of the parameter class ``cls``: its own
+    parameters declared with ``option=True``, then those of its nested parameter classes
+    (``path``: the field names from ``cls`` down to the parameter)."""
+    own, inner = [], []
+    for f, spec in params_of(cls):
+        sub = getattr(spec.check, "nested", None)
+        if sub is not None:
+            inner += param_options(sub, path + (f.name,))
+        elif spec.option:
+            own.append((f.name, path + (f.name,), spec, cls))
+    return own + inner
+
+
+def default_text(value):
+    """A default as ``--help`` says it."""
+    if isinstance(value, Enum):
+        return str(value.value)
+    return str(value)
+
+
+def add_param_options(group, cls):
+    """``--NAME`` for every option of ``cls`` (``param_options``), with its type, choices and
+    help ("HELP (default D)"); returns the options."""
+    opts = param_options(cls)
+    dests = [d for d, *_ in opts]
+    assert len(set(dests)) == len(dests), f"two parameters of {cls.__name__} share an option name"
+    for dest, path, spec, owner in opts:
+        shown = spec.default_text or default_text(owner.default_of(path[-1]))
+        group.add_argument("--" + dest.replace("_", "-"), dest=dest, type=spec.type,
+                           choices=spec.choices, help=f"{spec.help} (default {shown})")
+    return opts
+
+
+def params_from_options(cls, given, path=()):
+    """An instance of ``cls`` with the options ``given`` (``{path: value}``) set and every
+    other parameter at its default."""
+    kwargs = {}
+    for f, spec in params_of(cls):
+        here = path + (f.name,)
+        sub = getattr(spec.check, "nested", None)
+        if sub is not None and any(p[:len(here)] == here for p in given):
+            kwargs[f.name] = params_from_options(sub, given, here)
+        elif here in given:
+            kwargs[f.name] = given[here]
+    return cls(**kwargs)

@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 import multiprocessing
 
 import numpy as np
@@ -35,8 +35,9 @@ from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
 from .runfolder import RunFolder, RunFolderError, config_digest
-from host.robot.world import World, load_world
+from host.robot.world import DEFAULT_WORLD, World, load_world, world_names
 from machine.checks import check_int, check_number
+from machine.params import Params, checker, integer, nested, param
 
 __all__ = ["EvolutionConfig", "robot_seed", "evaluate_chunk", "evaluate_population", "run_evolution",
            "choose_champion", "sensing_check", "is_check_generation", "run_result",
@@ -48,32 +49,41 @@ CONFIG_FORMAT = "cbm-evolution"
 CONFIG_VERSION = 2
 
 
+@checker(int)
+def _seed(v, name, obj):
+    s = check_int(v, name, lo=0)
+    if s >= 2 ** 63:
+        raise ConfigError(f"{name} must be below 2**63, not {s!r}")
+    return s
+
+
+@checker(str)
+def _world(v, name, obj):
+    return load_world(v)
+
+
 @dataclass(frozen=True)
-class EvolutionConfig:
+class EvolutionConfig(Params):
     """Everything that determines a run's results (workers and back ends do not)."""
 
-    episode: EpisodeParams = field(default_factory=EpisodeParams)
-    ga: GAParams = field(default_factory=GAParams)
-    world: World = None
-    generations: int = 30
-    seed: int = 0
+    KIND = "evolution"
 
-    def __post_init__(self):
-        object.__setattr__(self, "world", load_world(self.world))
-        object.__setattr__(self, "generations", check_int(self.generations, "generations", 1, 1_000_000))
-        s = check_int(self.seed, "seed", lo=0)
-        if s >= 2 ** 63:
-            raise ConfigError(f"seed must be below 2**63, not {s!r}")
-        object.__setattr__(self, "seed", s)
+    episode: EpisodeParams = param(None, "the evaluation", nested(EpisodeParams),
+                                   factory=EpisodeParams)
+    ga: GAParams = param(None, "the genetic algorithm", nested(GAParams), factory=GAParams)
+    world: World = param(None, f"packaged world ({', '.join(world_names())}) or a world .json "
+                         f"file", _world, default_text=DEFAULT_WORLD)
+    generations: int = param(30, "generations to run", integer(1, 1_000_000))
+    seed: int = param(0, "run seed", _seed)
+
+    def _check(self):
         check_trials(self.world, self.episode.trials)     # the start jitter must keep off the walls
         if self.ga.seed_probability is None:              # recorded as a number, not "the preset's"
             preset = get_preset(self.episode.interface.preset)
             object.__setattr__(self, "ga", replace(self.ga, seed_probability=preset.seed_probability))
 
     def to_dict(self):
-        return {"format": CONFIG_FORMAT, "version": CONFIG_VERSION,
-                "generations": self.generations, "seed": self.seed, "ga": self.ga.to_dict(),
-                "episode": self.episode.to_dict(), "world": self.world.to_dict()}
+        return {"format": CONFIG_FORMAT, "version": CONFIG_VERSION, **super().to_dict()}
 
     @classmethod
     def from_dict(cls, d, source="config.json"):

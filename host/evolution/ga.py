@@ -17,77 +17,70 @@ Every random choice comes from a generator seeded by ``(run seed, generation)``,
 resumed from a checkpoint continues exactly as the uninterrupted run.
 """
 
-from dataclasses import dataclass, asdict
+from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
 from machine.chromosome import random_chromosomes
 from machine.config import MachineConfig
 from machine.errors import ConfigError
-from machine.checks import known_fields
-from machine.checks import check_int
+from machine.params import Params, checker, choice, integer, param, probability
 
-__all__ = ["GAParams", "SELECTIONS", "next_generation", "initial_population", "generation_rng", "rank"]
+__all__ = ["GAParams", "Selection", "next_generation", "initial_population", "generation_rng",
+           "rank"]
 
-#: how the parents of the next generation are chosen
-SELECTIONS = ("half", "tournament")
+
+class Selection(StrEnum):
+    """How the parents of the next generation are chosen."""
+
+    #: the better half, each copied equally often (the paper's)
+    HALF = "half"
+    #: the winner of each of ``tournament_size`` random individuals, for each child
+    TOURNAMENT = "tournament"
+
+
+@checker(float)
+def _fraction(v, name, obj):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v <= 1:
+        raise ConfigError(f"{name} must be a fraction in (0, 1], not {v!r}")
+    return v
 
 
 @dataclass(frozen=True)
-class GAParams:
+class GAParams(Params):
     """GA settings; the defaults are the paper's where it gives them (see docs/evolution.md)."""
 
-    population: int = 100
-    #: fraction of the population (best first) that becomes parents: the paper's "better half"
-    parent_fraction: float = 0.5
-    #: probability that a pair exchanges tails (the paper gives none; docs/evolution.md)
-    crossover_rate: float = 0.5
-    #: per-segment probability of being replaced by a random segment
-    mutation_rate: float = 0.002
-    #: best individuals copied unchanged into the next generation
-    elites: int = 1
-    #: "half": the better half, each copied equally often (the paper's); "tournament": the
-    #: winner of each of ``tournament_size`` random individuals
-    selection: str = "half"
-    tournament_size: int = 3
-    #: probability that a random segment (generation 0 and every mutation) seeds a neuron;
-    #: None: the preset's (``EvolutionConfig`` records the number it resolves to)
-    seed_probability: float = None
+    KIND = "GA"
 
-    def __post_init__(self):
-        def bad(name, what):
-            raise ConfigError(f"{name} must be {what}, not {getattr(self, name)!r}")
-        check_int(self.population, "population", lo=2)
-        if isinstance(self.parent_fraction, bool) or not isinstance(self.parent_fraction, (int, float)) \
-                or not 0 < self.parent_fraction <= 1:
-            bad("parent_fraction", "a fraction in (0, 1]")
-        if max(1, round(self.population * self.parent_fraction)) < 1:
-            bad("parent_fraction", "large enough to give one parent")
-        for name in ("crossover_rate", "mutation_rate"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
-                bad(name, "a probability in [0, 1]")
-        check_int(self.elites, "elites", 0, self.population - 1)
-        if self.selection not in SELECTIONS:
-            bad("selection", f"one of {', '.join(SELECTIONS)}")
-        check_int(self.tournament_size, "tournament_size", 1, self.population)
-        v = self.seed_probability
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1):
-            bad("seed_probability", "a probability in [0, 1]")
+    population: int = param(100, "population size", integer(lo=2))
+    #: the paper's "better half"
+    parent_fraction: float = param(0.5, "fraction of the population (best first) that becomes "
+                                   "parents", _fraction, option=False)
+    #: the paper gives none; docs/evolution.md
+    crossover_rate: float = param(0.5, "pair crossover probability", probability())
+    mutation_rate: float = param(0.002, "per-segment mutation probability (a segment is "
+                                 "replaced by a random one)", probability())
+    elites: int = param(1, "best individuals kept unchanged",
+                        integer(0, lambda p: p.population - 1))
+    selection: Selection = param(Selection.HALF, "who breeds: half (the better half, each "
+                                 "parent copied equally often: the paper's) or tournament (the "
+                                 "best of --tournament-size random individuals, for each child)",
+                                 choice(Selection))
+    tournament_size: int = param(3, "individuals per tournament",
+                                 integer(1, lambda p: p.population))
+    #: None: the preset's (``EvolutionConfig`` records the number it resolves to)
+    seed_probability: float = param(None, "probability that a random segment (generation 0, "
+                                    "mutation) seeds a neuron", probability(optional=True),
+                                    default_text="the preset's: 0.2 for cho-song")
 
     @property
     def n_parents(self):
         return max(1, int(round(self.population * self.parent_fraction)))
 
-    def to_dict(self):
-        d = asdict(self)
-        if self.selection == "half":          # run folders of the paper's GA stay as they were
-            del d["selection"], d["tournament_size"]
-        return d
-
-    @classmethod
-    def from_dict(cls, d):
-        return cls(**known_fields(cls, d, "GA"))
+    def _omitted(self):
+        # run folders of the paper's GA stay as they were
+        return ("selection", "tournament_size") if self.selection is Selection.HALF else ()
 
 
 def generation_rng(seed, generation, stream=0):
@@ -117,7 +110,7 @@ def next_generation(config: MachineConfig, params: GAParams, population, fitness
     order = rank(fitness)
     E = params.elites
     n_child = P - E
-    if params.selection == "tournament":
+    if params.selection is Selection.TOURNAMENT:
         f = np.asarray(fitness, np.float64)
         picks = rng.integers(0, P, size=(n_child, params.tournament_size))
         children = population[picks[np.arange(n_child), np.argmax(f[picks], axis=1)]].copy()

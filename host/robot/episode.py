@@ -17,17 +17,17 @@ channel sums; ``DeviceBackend("engine")`` (the compiled model) is the default.
 """
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from machine import validate_segments
-from machine.errors import ConfigError, InputError
+from machine.errors import InputError
 from host.robot.interface import InterfaceParams, BrainInterface
 from host.device import DeviceBackend
 from .fitness import ClockwiseProgress
 from .fused import run_samples
-from machine.checks import known_fields
+from machine.params import Params, integer, nested, param
 from host.robot.khepera import RobotParams, RobotBatch
 from .sensors import N_SENSORS
 from .trials import TrialParams, start_pose, trial_seed
@@ -46,36 +46,19 @@ DEFAULT_MAX_SAMPLES = 5000
 
 
 @dataclass(frozen=True)
-class EpisodeParams:
+class EpisodeParams(Params):
     """Everything about an evaluation besides the world, the chromosomes and the seeds."""
 
-    interface: InterfaceParams = field(default_factory=InterfaceParams)
-    robot: RobotParams = field(default_factory=RobotParams)
-    max_samples: int = DEFAULT_MAX_SAMPLES
+    PREFIX = "episode parameter"
+    KIND = "episode"
+
+    interface: InterfaceParams = param(None, "the controller interface", nested(InterfaceParams),
+                                       factory=InterfaceParams)
+    robot: RobotParams = param(None, "the robot", nested(RobotParams), factory=RobotParams)
+    max_samples: int = param(DEFAULT_MAX_SAMPLES, "sensor samples per evaluation",
+                             integer(1, 10_000_000))
     #: how many trials score an individual, from which jittered start poses
-    trials: TrialParams = field(default_factory=TrialParams)
-
-    def __post_init__(self):
-        if not isinstance(self.interface, InterfaceParams):
-            raise ConfigError("episode parameter interface must be InterfaceParams")
-        if not isinstance(self.robot, RobotParams):
-            raise ConfigError("episode parameter robot must be RobotParams")
-        if not isinstance(self.trials, TrialParams):
-            raise ConfigError("episode parameter trials must be TrialParams")
-        object.__setattr__(self, "max_samples",
-                           check_int(self.max_samples, "episode parameter max_samples", 1, 10_000_000))
-
-    def to_dict(self):
-        return {"interface": self.interface.to_dict(), "robot": self.robot.to_dict(),
-                "max_samples": self.max_samples, "trials": self.trials.to_dict()}
-
-    @classmethod
-    def from_dict(cls, d):
-        d = known_fields(cls, d, "episode")
-        return cls(InterfaceParams.from_dict(d.get("interface", {})),
-                   RobotParams.from_dict(d.get("robot", {})),
-                   d.get("max_samples", DEFAULT_MAX_SAMPLES),
-                   TrialParams.from_dict(d.get("trials", {})))
+    trials: TrialParams = param(None, "the trials", nested(TrialParams), factory=TrialParams)
 
 
 @dataclass

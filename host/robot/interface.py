@@ -10,19 +10,18 @@ the left and the right motor: ``+motor_speed``, 0 or ``-motor_speed`` from the s
 channel's sum over a burst of ``burst_steps`` signaling steps per sensor sample.
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from machine.checks import check_choice
 from machine.config import NeuronActivity
 from machine import MachineConfig
 from machine.errors import ConfigError, InputError
 from machine.geometry import parse_size
-from machine.presets import get_preset
-from machine.checks import known_fields
-from .sensors import N_SENSORS
+from machine.presets import get_preset, preset_names
 from machine.checks import check_int
+from machine.params import Params, checker, choice, integer, param
+from .sensors import N_SENSORS
 
 __all__ = ["InterfaceParams", "BrainInterface", "FACES", "scale_sensor"]
 
@@ -36,97 +35,93 @@ def scale_sensor(values):
     return 32 - (np.clip(v, 0, 1023) >> 5)
 
 
-def _int(v, name, lo, hi):
-    return check_int(v, f"interface parameter {name}", lo, hi)
+@checker(str)
+def _size(v, name, obj):
+    return parse_size(v, name)
+
+
+@checker(str, preset_names())
+def _preset(v, name, obj):
+    try:
+        return get_preset(v).name
+    except ConfigError as e:
+        raise ConfigError(f"{name}: {e}") from None
+
+
+def _ints(n, lo, hi):
+    """A sequence of ``n`` integers (None: any number, at least one) in ``lo..hi``."""
+    def check(v, name, obj):
+        items = tuple(v)
+        if n is not None and len(items) != n:
+            raise ConfigError(f"{name} must give {n} values")
+        return tuple(check_int(x, name, lo, hi) for x in items)
+    return check
+
+
+def _faces(v, name, obj):
+    faces = tuple(v)
+    for f in faces:
+        if f not in FACES:
+            raise ConfigError(f"{name}: unknown face {f!r} (one of {', '.join(FACES)})")
+    return faces
 
 
 @dataclass(frozen=True)
-class InterfaceParams:
+class InterfaceParams(Params):
     """All the choices of the controller interface, with the project's defaults."""
 
-    size: tuple = (8, 8, 8)                          # the CoDi box X, Y, Z
-    preset: str = "cho-song"
-    sensors: tuple = (0, 2, 3, 5)                    # the IR sensors used, in input order
-    faces: tuple = ("west", "north", "south", "east")   # the side face each sensor drives
-    region_sizes: tuple = (2, 4, 6)                  # sides of the three nested squares
-    thresholds: tuple = (10, 20)                     # < t0 smallest, t0..t1 middle, > t1 largest
-    drive: int = 1                                   # drive value of each driven input cell
-    #: side of each output channel's square; 4: with 2, 41 % of random modules have no
-    #: neuron in a wheel's square at cho-song's 0.2 (docs/robot.md)
-    output_size: int = 4
-    motor_speed: int = 5                             # |motor command| in speed units
-    burst_steps: int = 16                            # signaling steps per sensor sample
-    max_growth_ticks: int = 256
-    #: what an output neuron contributes to its channel: INPUT (its signed input: it can
-    #: drive a wheel forwards and backwards, as the paper's robot does), not the machine's
-    #: default FIRED (+1 a firing: 0 or +5 only); every device implements both
-    neuron_activity: NeuronActivity = NeuronActivity.INPUT
+    PREFIX = "interface parameter"
+    KIND = "interface"
 
-    def __post_init__(self):
-        size = parse_size(self.size, "interface parameter size")
-        object.__setattr__(self, "size", size)
-        X, Y, Z = size
-        try:
-            preset = get_preset(self.preset)
-        except ConfigError as e:
-            raise ConfigError(f"interface parameter preset: {e}") from None
-        object.__setattr__(self, "preset", preset.name)
-        sensors = tuple(self.sensors)
-        faces = tuple(self.faces)
+    size: tuple = param((8, 8, 8), "CoDi box XxYxZ", _size, default_text="8x8x8")
+    preset: str = param("cho-song", "CoDi preset", _preset)
+    sensors: tuple = param((0, 2, 3, 5), "the IR sensors used, in input order",
+                           _ints(None, 0, N_SENSORS - 1), option=False)
+    faces: tuple = param(("west", "north", "south", "east"), "the side face each sensor drives",
+                         _faces, option=False)
+    region_sizes: tuple = param((2, 4, 6), "sides of the three nested input squares",
+                                _ints(3, 1, 1 << 20), option=False)
+    thresholds: tuple = param((10, 20), "a scaled sensor value below the first drives the "
+                              "smallest square, up to the second the middle one, above it the "
+                              "largest", _ints(2, 1, 32), option=False)
+    drive: int = param(1, "drive value of each driven input cell", integer(1, 127), option=False)
+    #: 4: with 2, 41 % of random modules have no neuron in a wheel's square at cho-song's 0.2
+    #: (docs/robot.md)
+    output_size: int = param(4, "side of each wheel's square of output cells, centred on the "
+                             "top (left wheel) and bottom (right wheel) faces",
+                             integer(1, lambda p: min(p.size[0], p.size[1])))
+    motor_speed: int = param(5, "|motor command| in speed units", integer(1, 100), option=False)
+    burst_steps: int = param(16, "signaling steps per sensor sample", integer(1, 1 << 16))
+    max_growth_ticks: int = param(256, "growth tick limit", integer(1, 65535), option=False)
+    #: INPUT lets an output neuron drive a wheel forwards and backwards, as the paper's robot
+    #: does; not the machine's default FIRED; every device implements both
+    neuron_activity: NeuronActivity = param(
+        NeuronActivity.INPUT, "what an output neuron gives its wheel: input (its signed input: "
+        "-5, 0 or +5) or fired (+1 a firing: 0 or +5)", choice(NeuronActivity))
+
+    def _check(self):
+        X, Y, Z = self.size
+        sensors, faces, rs, th = self.sensors, self.faces, self.region_sizes, self.thresholds
         if not sensors:
             raise ConfigError("interface parameter sensors must list at least one sensor")
-        sensors = tuple(_int(s, "sensors", 0, N_SENSORS - 1) for s in sensors)
         if len(set(sensors)) != len(sensors):
             raise ConfigError("interface parameter sensors lists a sensor twice")
         if len(faces) != len(sensors):
             raise ConfigError(f"interface parameter faces must name one face per sensor "
                               f"({len(sensors)}), not {len(faces)}")
-        for f in faces:
-            if f not in FACES:
-                raise ConfigError(f"interface parameter faces: unknown face {f!r} "
-                                  f"(one of {', '.join(FACES)})")
         if len(set(faces)) != len(faces):
             raise ConfigError("interface parameter faces uses a face twice")
-        object.__setattr__(self, "sensors", sensors)
-        object.__setattr__(self, "faces", faces)
-        rs = tuple(self.region_sizes)
-        if len(rs) != 3:
-            raise ConfigError("interface parameter region_sizes must give three square sizes")
-        rs = tuple(_int(v, "region_sizes", 1, 1 << 20) for v in rs)
         if not rs[0] < rs[1] < rs[2]:
             raise ConfigError(f"interface parameter region_sizes must grow strictly, not {list(rs)}")
         for f in faces:
-            axis = FACES[f][0]
-            w = (Y if axis == "x" else X)
+            w = Y if FACES[f][0] == "x" else X
             if rs[2] > min(w, Z):
                 raise ConfigError(
                     f"size {X}x{Y}x{Z} is too small for the controller interface: its {f} face is "
                     f"{w}x{Z} cells, the largest input square (region_sizes {list(rs)}) needs "
                     f"{rs[2]}x{rs[2]}")
-        object.__setattr__(self, "region_sizes", rs)
-        th = tuple(self.thresholds)
-        if len(th) != 2:
-            raise ConfigError("interface parameter thresholds must give two values")
-        th = tuple(_int(v, "thresholds", 1, 32) for v in th)
         if not th[0] <= th[1]:
             raise ConfigError(f"interface parameter thresholds must not decrease, not {list(th)}")
-        object.__setattr__(self, "thresholds", th)
-        _int(self.drive, "drive", 1, 127)
-        _int(self.output_size, "output_size", 1, min(X, Y))
-        _int(self.motor_speed, "motor_speed", 1, 100)
-        _int(self.burst_steps, "burst_steps", 1, 1 << 16)
-        _int(self.max_growth_ticks, "max_growth_ticks", 1, 65535)
-        object.__setattr__(self, "neuron_activity", check_choice(
-            self.neuron_activity, NeuronActivity, "interface parameter neuron_activity"))
-
-    def to_dict(self):
-        return {f.name: (list(v) if isinstance(v, tuple) else v)
-                for f in fields(self) for v in [getattr(self, f.name)]}
-
-    @classmethod
-    def from_dict(cls, d):
-        d = known_fields(cls, d, "interface")
-        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
 
 
 def _square(n, s):

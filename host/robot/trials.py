@@ -8,11 +8,11 @@ touch a wall, before anything runs.
 """
 
 import math
-from dataclasses import dataclass, asdict
+from dataclasses import dataclass
 
 import numpy as np
 
-from machine.checks import check_int, check_number, known_fields
+from machine.params import Params, integer, number, param
 from machine.errors import ConfigError
 
 from .world import ROBOT_RADIUS_MM, World, point_in_polygon, point_segment_distance, segments_intersect
@@ -24,25 +24,16 @@ POSE_STREAM = 0x705E
 
 
 @dataclass(frozen=True)
-class TrialParams:
+class TrialParams(Params):
     """How many trials score an individual and how far their start poses are jittered."""
 
-    trials: int = 3
-    jitter_x: float = 60.0              # mm: uniform in [-jitter_x, +jitter_x)
-    jitter_y: float = 30.0              # mm
-    jitter_heading_deg: float = 20.0    # degrees
+    KIND = "trial"
 
-    def __post_init__(self):
-        object.__setattr__(self, "trials", check_int(self.trials, "trials", 1, 1000))
-        for name, hi in (("jitter_x", 1000.0), ("jitter_y", 1000.0), ("jitter_heading_deg", 180.0)):
-            object.__setattr__(self, name, check_number(getattr(self, name), name, 0.0, hi))
-
-    def to_dict(self):
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d):
-        return cls(**known_fields(cls, d, "trial"))
+    trials: int = param(3, "trials per individual, from jittered start poses", integer(1, 1000))
+    jitter_x: float = param(60.0, "mm: the start x is uniform in [-jitter_x, +jitter_x) about "
+                            "the world's", number(0.0, 1000.0), option=False)
+    jitter_y: float = param(30.0, "mm, likewise", number(0.0, 1000.0), option=False)
+    jitter_heading_deg: float = param(20.0, "degrees, likewise", number(0.0, 180.0), option=False)
 
 
 def _rect_corners(x, y, jx, jy):
