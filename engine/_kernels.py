@@ -73,6 +73,82 @@ def growth_kernel(axon_ticks, dendrite_ticks, period):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _block_starts(keys, nblk):
+    """``ptr`` with ``ptr[k]..ptr[k + 1]`` the entries of sorted ``keys`` in block ``k``."""
+    ptr = np.zeros(nblk + 1, np.int64)
+    for k in range(keys.shape[0]):
+        ptr[keys[k] // BLOCK + 1] += 1
+    for k in range(nblk):
+        ptr[k + 1] += ptr[k]
+    return ptr
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _block_inputs(u, prev, b, s, n, masks, o0, o1, o2, o3, o4, o5, c0, c1, cor_i, cor_src,
+                  cor_w):
+    """``u[j]``, the input sum of cell ``s + j`` of the block: the dense masked terms of the
+    six directions, then the block's sparse corrections ``c0..c1``."""
+    e = s + n
+    # three directions per loop (few arrays per loop, so that the loops vectorise)
+    p0 = prev[b + o0:b + o0 + n]
+    p1 = prev[b + o1:b + o1 + n]
+    p2 = prev[b + o2:b + o2 + n]
+    m0 = masks[0, s:e]
+    m1 = masks[1, s:e]
+    m2 = masks[2, s:e]
+    for j in range(n):
+        u[j] = (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
+    p0 = prev[b + o3:b + o3 + n]
+    p1 = prev[b + o4:b + o4 + n]
+    p2 = prev[b + o5:b + o5 + n]
+    m0 = masks[3, s:e]
+    m1 = masks[4, s:e]
+    m2 = masks[5, s:e]
+    for j in range(n):
+        u[j] += (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
+    for k in range(c0, c1):
+        u[cor_i[k] - s] += cor_w[k] * prev[cor_src[k]]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _block_neurons(THR, RESET, AMIN, AMAX, q, u, s, n0, n1, nidx, nacc, ndrv, nu, fire_val):
+    """The block's neurons ``n0..n1`` integrate their input and fire (``q``: the block's
+    new stored values; ``nu``: each neuron's input, for channels that count it)."""
+    for k in range(n0, n1):
+        j = nidx[k] - s
+        x = np.int32(u[j])
+        nu[k] = x
+        a = min(max(np.int32(nacc[k]) + x + np.int32(ndrv[k]), AMIN), AMAX)
+        f = a > THR
+        nacc[k] = np.int16(a) if ((not f) and a >= RESET) else np.int16(0)
+        q[j] = np.int8(fire_val) if f else np.int8(0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _add_channel_cells(racc, new, pad, chan_cells, chan_sign, nu, cin_row, cin_mod, cin_neuron):
+    """Add the step's stored values of the channel cells to their rows (``racc``), and for
+    the neurons counted by their input, that input instead (pre-multiplied by the row's
+    sign, which the final sum multiplies again)."""
+    nch, B = racc.shape
+    if B >= 8:
+        for k in range(nch):
+            r = racc[k]
+            base = pad + chan_cells[k] * B
+            src = new[base:base + B]
+            for m in range(B):
+                r[m] += src[m]
+    else:
+        for k in range(nch):
+            base = pad + chan_cells[k] * B
+            for m in range(B):
+                racc[k, m] += new[base + m]
+    for i in range(cin_row.shape[0]):
+        k = cin_row[i]
+        m = cin_mod[i]
+        racc[k, m] += nu[cin_neuron[i]] * chan_sign[k, m] - new[pad + chan_cells[k] * B + m]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def burst_steps(THR, RESET, AMIN, AMAX, bufs, cur, pad, masks, offs, wire_neg, fire_val,
                 cor_i, cor_src, cor_w, nidx, nacc, ndrv_idx, drv, chan_cells, chan_sign,
                 chan_ptr, chan_rows, cin_row, cin_mod, cin_neuron, out, steps):
@@ -88,101 +164,43 @@ def burst_steps(THR, RESET, AMIN, AMAX, bufs, cur, pad, masks, offs, wire_neg, f
     the negation); ``nacc`` is updated in place.  ``cin_*`` list the channel entries
     (row, module, neuron) that count a neuron's signed input instead of its firing
     (``neuron_activity`` "input"; empty otherwise).
+
+    Each step, block by block: the inputs (``_block_inputs``), the axons' and dendrites'
+    new values (``clamp(u, -1, 1)``, stored negated where need be), the neurons
+    (``_block_neurons``); then the channel cells (``_add_channel_cells``).  At the end the
+    rows are summed into the channels.
     """
     M = masks.shape[1]
     B = out.shape[0]
     NN = nidx.shape[0]
-    NC = cor_i.shape[0]
-    nch = chan_cells.shape[0]
     wm = np.int8(-1) if wire_neg else np.int8(0)
     ndrv = np.zeros(NN, np.int16)
     for k in range(NN):
         if ndrv_idx[k] >= 0:
             ndrv[k] = drv[ndrv_idx[k]]
-    # first neuron and first correction of each block
     nblk = (M + BLOCK - 1) // BLOCK
-    nptr = np.zeros(nblk + 1, np.int64)
-    cptr = np.zeros(nblk + 1, np.int64)
-    for k in range(NN):
-        nptr[nidx[k] // BLOCK + 1] += 1
-    for k in range(NC):
-        cptr[cor_i[k] // BLOCK + 1] += 1
-    for k in range(nblk):
-        nptr[k + 1] += nptr[k]
-        cptr[k + 1] += cptr[k]
+    nptr = _block_starts(nidx, nblk)           # the first neuron of each block
+    cptr = _block_starts(cor_i, nblk)          # and its first correction
     u = np.zeros(BLOCK, np.int8)
     nu = np.zeros(NN, np.int16)
-    NI = cin_row.shape[0]
-    racc = np.zeros((nch, B), np.int32)
-    o0 = offs[0]
-    o1 = offs[1]
-    o2 = offs[2]
-    o3 = offs[3]
-    o4 = offs[4]
-    o5 = offs[5]
+    racc = np.zeros((chan_cells.shape[0], B), np.int32)
+    o0, o1, o2, o3, o4, o5 = offs[0], offs[1], offs[2], offs[3], offs[4], offs[5]
     for _ in range(steps):
         prev = bufs[cur]
         new = bufs[1 - cur]
         for blk in range(nblk):
             s = blk * BLOCK
             n = min(BLOCK, M - s)
-            e = s + n
             b = pad + s
-            # dense inputs, three directions per loop (few arrays per loop, so that
-            # the loops vectorise)
-            p0 = prev[b + o0:b + o0 + n]
-            p1 = prev[b + o1:b + o1 + n]
-            p2 = prev[b + o2:b + o2 + n]
-            m0 = masks[0, s:e]
-            m1 = masks[1, s:e]
-            m2 = masks[2, s:e]
-            for j in range(n):
-                u[j] = (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
-            p0 = prev[b + o3:b + o3 + n]
-            p1 = prev[b + o4:b + o4 + n]
-            p2 = prev[b + o5:b + o5 + n]
-            m0 = masks[3, s:e]
-            m1 = masks[4, s:e]
-            m2 = masks[5, s:e]
-            for j in range(n):
-                u[j] += (p0[j] & m0[j]) + (p1[j] & m1[j]) + (p2[j] & m2[j])
-            # sparse inputs
-            for k in range(cptr[blk], cptr[blk + 1]):
-                j = cor_i[k] - s
-                u[j] += cor_w[k] * prev[cor_src[k]]
-            # axons, dendrites (and blank cells: u = 0)
+            _block_inputs(u, prev, b, s, n, masks, o0, o1, o2, o3, o4, o5, cptr[blk],
+                          cptr[blk + 1], cor_i, cor_src, cor_w)
             q = new[b:b + n]
-            for j in range(n):
+            for j in range(n):                 # axons, dendrites (and blank cells: u = 0)
                 q[j] = (min(max(u[j], -1), 1) ^ wm) - wm
-            # neurons: integrate and fire, one pass over the block's compact list
-            n0 = nptr[blk]
-            n1 = nptr[blk + 1]
-            for k in range(n0, n1):
-                j = nidx[k] - s
-                x = np.int32(u[j])
-                nu[k] = x
-                a = min(max(np.int32(nacc[k]) + x + np.int32(ndrv[k]), AMIN), AMAX)
-                f = a > THR
-                nacc[k] = np.int16(a) if ((not f) and a >= RESET) else np.int16(0)
-                q[j] = np.int8(fire_val) if f else np.int8(0)
-        if B >= 8:
-            for k in range(nch):
-                r = racc[k]
-                base = pad + chan_cells[k] * B
-                src = new[base:base + B]
-                for m in range(B):
-                    r[m] += src[m]
-        else:
-            for k in range(nch):
-                base = pad + chan_cells[k] * B
-                for m in range(B):
-                    racc[k, m] += new[base + m]
-        # neurons counting their input: replace the stored value just added by the
-        # input, pre-multiplied by the row's sign (which the final sum multiplies again)
-        for i in range(NI):
-            k = cin_row[i]
-            m = cin_mod[i]
-            racc[k, m] += nu[cin_neuron[i]] * chan_sign[k, m] - new[pad + chan_cells[k] * B + m]
+            _block_neurons(THR, RESET, AMIN, AMAX, q, u, s, nptr[blk], nptr[blk + 1], nidx,
+                           nacc, ndrv, nu, fire_val)
+        _add_channel_cells(racc, new, pad, chan_cells, chan_sign, nu, cin_row, cin_mod,
+                           cin_neuron)
         cur = 1 - cur
     for ch in range(out.shape[1]):
         for p in range(chan_ptr[ch], chan_ptr[ch + 1]):
