@@ -27,6 +27,9 @@ def test_replay_reports_a_mismatch(tmp_path, capsys):
     src = VECTORS
     dst = tmp_path / "v"
     shutil.copytree(src, dst)
+    # the damaged case alone (each case is a machine of its own to compile for Verilator;
+    # every case passing under Verilator is the slow test_verilator check)
+    (dst / "index.json").write_text('{"format": "cbm-vectors", "version": 1, "cases": ["cho-song-6x4x5"]}\n')
     path = dst / "cho-song-6x4x5" / "signal.hex"
     lines = path.read_text().splitlines()
     k = 39 * 120 + 80                      # step 40 (the end of the last burst), cell 80

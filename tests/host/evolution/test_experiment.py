@@ -274,11 +274,27 @@ def test_resume_of_a_missing_folder(tmp_path, capsys):
     assert "is not a run folder" in _err(capsys)
 
 
-def test_evolution_on_the_verilated_machine_equals_the_emulator_run(tmp_path, reference_run):
-    out = tmp_path / "verilator"
-    assert cbm(["evolve", *SMALL, "--out", str(out), "--device", "verilator", "--workers", "1",
-                "--no-progress"]) == 0
-    assert_same_run(reference_run, out)
+#: a run small enough for a device that is slow per robot sample: one generation (its
+#: champion chosen and checked, the replay), three individuals, one trial each
+TINY = ["--generations", "1", "--population", "3", "--max-samples", "40", "--trials", "1",
+        "--seed", "5", "--world", "square", "--neuron-activity", "fired"]
+
+
+def _files(folder):
+    """Every file of a run folder but its wall-clock timings, by relative path."""
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name != "timing.jsonl"}
+
+
+def test_evolution_on_the_verilated_machine_equals_the_emulator_run(tmp_path):
+    runs = {}
+    for device in ("emulator", "verilator"):
+        out = tmp_path / device
+        assert cbm(["evolve", *TINY, "--out", str(out), "--device", device, "--workers", "1",
+                    "--no-progress"]) == 0
+        runs[device] = _files(out)
+    assert "champions/gen_0000.json" in runs["emulator"] and "replay.gif" in runs["emulator"]
+    assert runs["verilator"] == runs["emulator"]
 
 
 def test_non_utf8_statistics_are_one_line_and_kept(tmp_path, capsys):

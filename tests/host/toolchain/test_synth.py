@@ -313,7 +313,8 @@ def test_cbm_synth_real_run_ice40(capsys, tmp_path):
     assert f"{r['fmax_mhz']:.1f}" == row.split()[6]
 
 
-def test_real_run_of_a_module_array_ice40(tmp_path):
+@pytest.mark.slow          # two syntheses, about a minute: the array's Verilog and its behaviour
+def test_real_run_of_a_module_array_ice40(tmp_path):   # are default tests (hdl/, Verilator)
     """Two machines behind one command stream: the same ports on the same pins as one
     machine, about twice its logic, and the figures of both."""
     from hdl.verilog import convert
