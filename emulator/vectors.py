@@ -23,7 +23,8 @@ import numpy as np
 from machine.chromosome import random_chromosomes, pack_segments, validate_segments
 from machine.config import MachineConfig
 from machine.errors import CbmError, FileFormatError
-from machine.files import read_json, write_atomic
+from machine.files import json_bytes, read_bytes, read_json, write_atomic
+from machine.geometry import MAX_CELLS
 from .growth import grow
 from machine.phenotype import word_bits
 from machine.presets import get_preset
@@ -35,6 +36,22 @@ __all__ = ["VectorCase", "Burst", "generate_cases", "write_vectors", "load_vecto
 
 FORMAT = "cbm-vectors"
 FORMAT_VERSION = 1
+#: the most words a case's words file holds (a case with more growth ticks or signaling
+#: steps is refused as implausible)
+MAX_VECTOR_WORDS = 1 << 26
+#: the most bytes a line of a words file takes: a 32-bit word's hex digits (``$readmemh``'s
+#: widest) and a line end
+HEX_LINE_BYTES = len(f"{(1 << 32) - 1:x}\r\n")
+#: the most bytes a case.json takes: the configuration's cells (three coordinates each,
+#: every cell of the largest box once as an input and once in a channel) and the bursts'
+#: drives and channel sums (no more numbers than the words a signal file holds), each a
+#: 32-bit number at most, and the header
+CASE_FILE_BYTES = json_bytes(2 * 3 * MAX_CELLS + MAX_VECTOR_WORDS, len(str(-(1 << 31))))
+#: the most cases an index lists (the toolkit's own set has 8) and the longest folder name
+MAX_VECTOR_CASES = 1 << 16
+NAME_BYTES = 255
+#: the most bytes an index.json takes: the case names, quoted
+INDEX_FILE_BYTES = json_bytes(MAX_VECTOR_CASES, NAME_BYTES + len('""'))
 
 
 @dataclass
@@ -275,18 +292,16 @@ def packaged_vectors():
 
 
 def _read_hex(path, count, width_bits, what, source="case.json"):
-    if not os.path.isfile(path):
+    if not os.path.lexists(path):
         raise FileFormatError(f"{path}: {what} file is missing")
+    data = read_bytes(path, what, limit=count * HEX_LINE_BYTES)
     try:
-        with open(path, "rb") as f:
-            lines = f.read().decode("ascii").split()
+        lines = data.decode("ascii").split()
         if any(not all(c in "0123456789abcdefABCDEF" for c in v) for v in lines):
             raise ValueError
         vals = np.array([int(v, 16) for v in lines], np.int64) if lines else np.zeros(0, np.int64)
     except (ValueError, UnicodeDecodeError, OverflowError):
         raise FileFormatError(f"{path}: {what} file holds a line that is not a hex number") from None
-    except OSError as e:
-        raise FileFormatError(f"{path}: cannot read the {what} file ({e.strerror or e})") from None
     if vals.size != count:
         raise FileFormatError(f"{path}: {what} file has {vals.size} values, {source} expects {count}")
     if vals.size and (vals.min() < 0 or vals.max() >= 1 << width_bits):
@@ -296,9 +311,10 @@ def _read_hex(path, count, width_bits, what, source="case.json"):
 
 def _read_meta(path, what):
     """A vector JSON file (case or index) with the right format and version."""
-    if not os.path.exists(path):
+    if not os.path.lexists(path):
         raise FileFormatError(f"{path}: vector {what} is missing")
-    meta = read_json(path, f"vector {what}")
+    limit = CASE_FILE_BYTES if what == "case" else INDEX_FILE_BYTES
+    meta = read_json(path, f"vector {what}", limit=limit)
     if meta.get("format") != FORMAT:
         raise FileFormatError(f"{path}: not a vector {what} (format is not {FORMAT!r})")
     v = meta.get("version")
@@ -370,7 +386,7 @@ def load_case(folder) -> VectorCase:
             raise FileFormatError(f"{path}: a burst's drives or channels do not match the configuration")
     N = cfg.n_cells
     wbits = word_bits(cfg.preset.acc_bits)
-    if ticks * N > 1 << 26 or sum(b.steps for b in bursts) * N > 1 << 26:
+    if ticks * N > MAX_VECTOR_WORDS or sum(b.steps for b in bursts) * N > MAX_VECTOR_WORDS:
         raise FileFormatError(f"{path}: implausibly many growth ticks or signaling steps")
     segs = _read_hex(os.path.join(folder, files[0]), N, cfg.preset.segment_bits, "genotype")
     gw = _read_hex(os.path.join(folder, files[1]), ticks * N, wbits, "growth")

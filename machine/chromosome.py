@@ -14,19 +14,29 @@ import numpy as np
 from .config import MachineConfig
 from .errors import ChromosomeError, ConfigError, FileFormatError
 from .checks import check_int
-from .files import read_json, read_npz, write_json, write_npz
-from .geometry import parse_size
+from .files import json_bytes, npz_bytes, read_json, read_npz, write_json, write_npz
+from .geometry import MAX_CELLS, parse_size
 from .presets import get_preset
 
 __all__ = ["GROWTH_MASK", "NS_BIT", "SIGN_SHIFT", "pack_segments", "unpack_segments",
            "random_chromosomes", "validate_segments", "seed_lattice_mask", "Chromosome",
-           "FORMAT", "FORMAT_VERSION"]
+           "FORMAT", "FORMAT_VERSION", "JSON_SEGMENT_LIMIT", "CHROMOSOME_JSON_BYTES",
+           "CHROMOSOME_NPZ_BYTES"]
 
 GROWTH_MASK = 0x3F
 NS_BIT = 6
 SIGN_SHIFT = 7
 FORMAT = "cbm-chromosome"
 FORMAT_VERSION = 1
+#: a value in a chromosome .json from here up is no segment value (the reader says so)
+JSON_SEGMENT_LIMIT = 1 << 31
+#: the most bytes a chromosome .json can take: one segment for every cell of the largest
+#: box (``MAX_CELLS``), each as many digits as the largest value the reader takes, and the
+#: header (format, version, size, preset, info)
+CHROMOSOME_JSON_BYTES = json_bytes(MAX_CELLS, len(str(JSON_SEGMENT_LIMIT - 1)))
+#: ... a chromosome .npz: the segments of the largest box as 8-byte integers (the widest
+#: integers an array holds) and the JSON meta
+CHROMOSOME_NPZ_BYTES = npz_bytes(MAX_CELLS * np.dtype(np.int64).itemsize)
 
 
 def pack_segments(growth, ns, sign=0):
@@ -166,17 +176,17 @@ class Chromosome:
         """Read a chromosome file written by ``save``; errors name the problem."""
         path = os.fspath(path)
         if path.endswith(".npz"):
-            meta, arrays = read_npz(path, "chromosome", ["segments"])
+            meta, arrays = read_npz(path, "chromosome", ["segments"], limit=CHROMOSOME_NPZ_BYTES)
             segments = arrays["segments"]
         else:
-            meta = read_json(path, "chromosome")
+            meta = read_json(path, "chromosome", limit=CHROMOSOME_JSON_BYTES)
             if meta.get("format") != FORMAT:
                 raise FileFormatError(f"{path} is not a chromosome file (format is not {FORMAT!r})")
             segments = meta.get("segments")
             if not isinstance(segments, list) or not all(
                     isinstance(v, int) and not isinstance(v, bool) for v in segments):
                 raise FileFormatError(f"{path}: 'segments' must be a list of integers")
-            wide = next((k for k, v in enumerate(segments) if not 0 <= v < 1 << 31), None)
+            wide = next((k for k, v in enumerate(segments) if not 0 <= v < JSON_SEGMENT_LIMIT), None)
             if wide is not None:
                 raise ChromosomeError(f"{path}: segment {wide} has value {_brief(segments[wide])}, "
                                       f"not a segment value")

@@ -3,7 +3,12 @@
 ``read_json`` turns every way a file can be unreadable (missing, not UTF-8, not JSON,
 ``NaN``, not the expected kind of value) into one ``FileFormatError`` line naming the file;
 ``read_jsonl`` does the same for JSON-lines files, line by line.  ``read_npz`` reads the
-``.npz`` files ``write_npz`` writes, refusing any that holds Python objects.
+``.npz`` files ``write_npz`` writes, refusing any that holds Python objects.  All three
+read through ``read_bytes``, which reads regular files only (a FIFO, a socket, a device
+such as ``/dev/zero`` or a folder, directly or through a symbolic link, is refused without
+waiting on it) and at most ``limit`` bytes: every caller says how large its kind of file
+can legitimately be (``json_bytes`` and ``npz_bytes`` help derive that), and a larger file
+is refused without being read.
 
 Every file the toolkit writes goes through ``write_atomic`` (or ``atomic_output`` for a
 tool that wants a file name): a temporary file beside the target, synced, renamed over the
@@ -25,6 +30,7 @@ import math
 import os
 import re
 import signal
+import stat
 import zipfile
 import zlib
 
@@ -32,9 +38,10 @@ import numpy as np
 
 from .errors import CbmError, FileFormatError
 
-__all__ = ["read_json", "parse_json", "read_jsonl", "read_npz", "write_atomic", "write_json",
+__all__ = ["read_bytes", "read_json", "parse_json", "read_jsonl", "read_npz", "write_atomic", "write_json",
            "write_npz", "atomic_output", "remove_stale_temporaries", "check_output_file",
-           "check_output_folder", "write_points", "KILL_ENV"]
+           "check_output_folder", "write_points", "KILL_ENV", "json_bytes", "npz_bytes",
+           "JSON_NUMBER_BYTES", "JSON_SPACE_BYTES", "JSON_HEADER_BYTES"]
 
 #: environment variable: SIGKILL this process at the N-th write point (crash tests)
 KILL_ENV = "CBM_KILL_AT_WRITE_POINT"
@@ -68,22 +75,120 @@ def _short(e, limit=120):
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def _read_bytes(path, what, error, limit=-1):
+# --- how large a kind of file can be ---------------------------------------------------------
+#
+# Every reader takes ``limit``: the most bytes the kind of file it reads can legitimately
+# hold, which the module that defines the kind derives from what the file holds at most
+# (``machine.chromosome``, ``host.robot.world``, ``host.evolution.runfolder``,
+# ``emulator.vectors``), with these allowances for the text around the values.
+
+#: the most characters one JSON number takes as Python writes it (a float's repr, sign and
+#: exponent included: ``-2.2250738585072014e-308``); booleans and null are shorter
+JSON_NUMBER_BYTES = len(repr(-2.2250738585072014e-308))
+#: what may surround one value in a JSON file written by hand or by another tool: its
+#: separator, a newline and eight levels of four-space indentation (enough for the brackets
+#: and indentation of small lists, such as a point's two coordinates, on lines of their own)
+JSON_SPACE_BYTES = len(",\n") + 8 * 4
+#: the named fields around a file's bulk values (format, version, names, size, preset,
+#: description, info ...)
+JSON_HEADER_BYTES = 1 << 16
+#: an ``.npy`` member's header at most (format 1.0: magic, version, a 2-byte length, and
+#: the header text of at most 65535 bytes)
+NPY_HEADER_BYTES = len(b"\x93NUMPY") + 2 + 2 + 0xFFFF
+#: a zip member's records besides its data: the local header (30 bytes) and the central
+#: directory entry (46), each with the name (at most 255 bytes) and a zip64 extra field (32)
+ZIP_MEMBER_BYTES = 2 * (255 + 32) + 30 + 46
+#: the zip's end records (zip64 end of central directory, its locator, the classic end)
+ZIP_END_BYTES = 56 + 20 + 22
+
+
+def json_bytes(values, value_bytes=JSON_NUMBER_BYTES, header=JSON_HEADER_BYTES):
+    """The most bytes a JSON file of ``values`` values (each at most ``value_bytes``
+    characters) and a header takes."""
+    return int(values) * (int(value_bytes) + JSON_SPACE_BYTES) + int(header)
+
+
+def npz_bytes(*array_bytes, meta=JSON_HEADER_BYTES):
+    """The most bytes an ``.npz`` of ``write_npz`` takes: arrays of ``array_bytes`` data
+    bytes each, and a JSON ``meta`` text of at most ``meta`` characters (stored as a numpy
+    unicode string: four bytes a character)."""
+    members = [int(n) for n in array_bytes] + [4 * int(meta)]
+    return sum(n + NPY_HEADER_BYTES + ZIP_MEMBER_BYTES for n in members) + ZIP_END_BYTES
+
+
+def _an(word):
+    return f"an {word}" if word[:1].lower() in "aeiou" else f"a {word}"
+
+
+def _file_kind(mode):
+    """What a file that is not a regular file is, for an error message."""
+    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device")):
+        if test(mode):
+            return name
+    return "a special file"
+
+
+def _check_regular(path, what, st, limit, error):
+    """Refuse (``error``) a file that is not a regular file, or is larger than ``limit``."""
+    if not stat.S_ISREG(st.st_mode):
+        real = os.path.realpath(path)
+        via = f" ({real})" if real != os.path.abspath(path) else ""
+        raise error(f"{what} file {path} is {_file_kind(st.st_mode)}{via}, not a regular file")
+    if st.st_size > limit:
+        raise error(f"{path} is {st.st_size} bytes, more than {_an(what)} file can be ({limit})")
+
+
+#: flags of the reader's open: never wait (a FIFO swapped in after the check would block an
+#: open without O_NONBLOCK), never make a terminal the controlling one
+_OPEN_FLAGS = (os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+               | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0))
+
+
+def read_bytes(path, what, error=FileFormatError, *, limit):
+    """The bytes of the regular file ``path``: at most ``limit`` of them, else ``error``.
+
+    ``what`` names the kind of file in errors.  A missing file, one that is no regular file
+    once symbolic links are followed (a folder, a FIFO, a socket, a device such as
+    ``/dev/zero``), or one larger than ``limit`` is one ``error`` line naming it; nothing
+    blocks (the file is checked before it is opened, opened without waiting and checked
+    again through the open descriptor), and no more than ``limit + 1`` bytes are read even
+    where the size the system reports is wrong (``/proc`` files report 0).
+    """
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise error(f"{what} file {path} does not exist")
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 0:
+        raise TypeError(f"read limit must be a non-negative int, not {limit!r}")
     try:
-        with open(path, "rb") as f:
-            return f.read(limit)
-    except IsADirectoryError:
-        raise error(f"{what} file {path} is a folder") from None
+        _check_regular(path, what, os.stat(path), limit, error)
+        fd = os.open(path, _OPEN_FLAGS)
+    except FileNotFoundError:
+        raise error(f"{what} file {path} does not exist") from None
     except OSError as e:
         raise error(f"{path}: cannot read the {what} file ({e.strerror or e})") from None
+    try:
+        _check_regular(path, what, os.fstat(fd), limit, error)     # the file that was opened
+        chunks, n = [], 0
+        while n <= limit:            # a regular file never blocks, O_NONBLOCK or not
+            chunk = os.read(fd, min(1 << 20, limit + 1 - n))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            n += len(chunk)
+    except OSError as e:
+        raise error(f"{path}: cannot read the {what} file ({e.strerror or e})") from None
+    finally:
+        os.close(fd)
+    if n > limit:
+        raise error(f"{path} is more than {limit} bytes, more than {_an(what)} file can be "
+                    f"({limit})")
+    return b"".join(chunks)
 
 
-def read_json(path, what, mapping=True, error=FileFormatError):
-    """The JSON document in ``path`` (``what`` names the kind of file in errors)."""
-    data = _read_bytes(path, what, error)
+def read_json(path, what, mapping=True, error=FileFormatError, *, limit):
+    """The JSON document in ``path`` (``what`` names the kind of file in errors), a file of
+    at most ``limit`` bytes (``read_bytes``)."""
+    data = read_bytes(path, what, error, limit=limit)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -91,17 +196,17 @@ def read_json(path, what, mapping=True, error=FileFormatError):
     return parse_json(text, os.fspath(path), mapping, error, what)
 
 
-def read_jsonl(path, what, error=FileFormatError):
+def read_jsonl(path, what, error=FileFormatError, *, limit):
     """The JSON objects of a JSON-lines file, one per line; ``[]`` for a missing file.
 
     A last line without its newline is a write a kill cut short and is left out; any other
     line that is not UTF-8 JSON text holding an object is an ``error`` naming the file and
-    the line.
+    the line.  The file holds at most ``limit`` bytes (``read_bytes``).
     """
     path = os.fspath(path)
-    if not os.path.exists(path):
+    if not os.path.lexists(path):
         return []
-    data = _read_bytes(path, what, error)
+    data = read_bytes(path, what, error, limit=limit)
     lines = data.split(b"\n")[:-1]          # the piece after the last newline is torn or empty
     rows = []
     for n, line in enumerate(lines, 1):
@@ -140,22 +245,24 @@ def _npz_member(zf, info):
     return np.frombuffer(data, dtype, count).reshape(shape, order="F" if fortran else "C").copy()
 
 
-def read_npz(path, what, arrays, error=FileFormatError):
+def read_npz(path, what, arrays, error=FileFormatError, *, limit):
     """``(meta, {name: array})`` from an ``.npz`` written by ``write_npz``.
 
     ``arrays`` names the arrays to read besides the JSON ``meta``; a file that is missing,
     truncated, not a zip, holds objects (pickles are never loaded) or lacks a member is one
-    ``error`` naming the file.
+    ``error`` naming the file.  The file holds at most ``limit`` bytes (``read_bytes``; it
+    is read once, so the archive checked is the one read).
     """
     path = os.fspath(path)
-    head = _read_bytes(path, what, error, 6)
+    data = read_bytes(path, what, error, limit=limit)
+    head = data[:6]
     bad = f"{path} is corrupt or truncated: not a {what} .npz file"
     try:
         if head[:4] != b"PK\x03\x04":
             kind = " (a .npy array file)" if head == b"\x93NUMPY" else ""
             raise ValueError(f"not an .npz archive{kind}")
         out = {}
-        with zipfile.ZipFile(path) as zf:
+        with zipfile.ZipFile(io.BytesIO(data)) as zf:
             members = {i.filename[:-4]: i for i in zf.infolist() if i.filename.endswith(".npy")}
             for k in ("meta", *arrays):
                 if k not in members:

@@ -18,6 +18,11 @@ from host.device import check_device, get_backend
 from host.robot.episode import EpisodeParams
 from host.robot.record import FILES, replay
 from host.robot.world import DEFAULT_WORLD, load_world, world_names
+from host.evolution.runfolder import CONFIG_FILE_BYTES
+
+#: the most bytes a --params file takes: episode parameters, or a run's config.json (which
+#: holds them and a world: the larger)
+PARAMETERS_FILE_BYTES = CONFIG_FILE_BYTES
 
 
 def configure(p):
@@ -46,7 +51,7 @@ def _load_params(path):
     """``(EpisodeParams, world dict or None)`` from a parameters file or a run's config.json."""
     if path is None:
         return EpisodeParams(), None
-    d = read_json(path, "parameters")
+    d = read_json(path, "parameters", limit=PARAMETERS_FILE_BYTES)
     if isinstance(d, dict) and d.get("format") == "cbm-evolution":
         from host.evolution.experiment import EvolutionConfig
         run = EvolutionConfig.from_dict(d, path)         # the whole run configuration checked

@@ -34,7 +34,7 @@ from .champion import (VALIDATION_TRIAL, VALIDATION_TRIALS, Champion, candidates
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
-from .runfolder import RunFolder, RunFolderError, config_digest
+from .runfolder import MAX_GENERATIONS, RunFolder, RunFolderError, config_digest
 from host.robot.world import World, load_world
 from machine.checks import check_int, check_number
 
@@ -60,7 +60,7 @@ class EvolutionConfig:
 
     def __post_init__(self):
         object.__setattr__(self, "world", load_world(self.world))
-        object.__setattr__(self, "generations", check_int(self.generations, "generations", 1, 1_000_000))
+        object.__setattr__(self, "generations", check_int(self.generations, "generations", 1, MAX_GENERATIONS))
         s = check_int(self.seed, "seed", lo=0)
         if s >= 2 ** 63:
             raise ConfigError(f"seed must be below 2**63, not {s!r}")

@@ -25,13 +25,46 @@ import os
 import numpy as np
 
 from machine.errors import CbmError, FileFormatError
-from machine.files import (check_output_folder, read_json, read_jsonl, read_npz,
-                           remove_stale_temporaries, write_atomic, write_npz)
+from machine.files import (JSON_HEADER_BYTES, check_output_folder, json_bytes, npz_bytes, read_bytes,
+                           read_json, read_jsonl, read_npz, remove_stale_temporaries, write_atomic,
+                           write_npz)
+from host.robot.world import WORLD_FILE_BYTES
 
-__all__ = ["RunFolder", "RunFolderError", "config_digest", "GENERATION_FOLDERS"]
+__all__ = ["RunFolder", "RunFolderError", "config_digest", "GENERATION_FOLDERS", "MAX_GENERATIONS",
+           "STATS_FIELDS", "TIMING_FIELDS", "CONFIG_FILE_BYTES", "JSONL_BYTES", "checkpoint_bytes"]
 
 CHECKPOINT_FORMAT = "cbm-evolve-checkpoint"
 CHECKPOINT_VERSION = 1
+#: the most generations a run has (``EvolutionConfig.generations``)
+MAX_GENERATIONS = 1_000_000
+
+#: the fields of a generation's row in ``stats.jsonl`` (``host.evolution.experiment``: the
+#: statistics, and at the check generations the champion's)
+STATS_FIELDS = ("generation", "best", "mean", "worst", "median", "best_index", "laps",
+                "best_lap_rate", "best_crash_rate", "neurons_best", "neurons_mean",
+                "samples_mean", "champion_index", "champion_fitness", "champion_validation",
+                "champion_validation_laps", "champion_laps_sighted", "champion_laps_blind")
+#: ... and in ``timing.jsonl``
+TIMING_FIELDS = ("generation", "seconds", "robot_samples")
+
+
+def _row_bytes(fields):
+    """The most bytes one JSON-lines row of ``fields`` (each a number) takes."""
+    return json_bytes(len(fields), max(map(len, fields)) + len('"": '), header=len("{}\n"))
+
+
+#: the most bytes a run's JSON-lines files take: a row for every generation of the longest run
+JSONL_BYTES = {"stats.jsonl": MAX_GENERATIONS * _row_bytes(STATS_FIELDS),
+               "timing.jsonl": MAX_GENERATIONS * _row_bytes(TIMING_FIELDS)}
+#: the most bytes ``config.json`` takes: its world (a world file's worth) and the rest (the
+#: episode's, the GA's and the run's parameters)
+CONFIG_FILE_BYTES = WORLD_FILE_BYTES + JSON_HEADER_BYTES
+
+
+def checkpoint_bytes(population_shape):
+    """The most bytes the checkpoint of a run of ``population_shape`` (individuals, cells)
+    takes: the population as ``uint16`` and the meta."""
+    return npz_bytes(int(np.prod(population_shape)) * np.dtype(np.uint16).itemsize)
 
 
 class RunFolderError(CbmError):
@@ -97,7 +130,7 @@ class RunFolder:
             raise RunFolderError(f"{self.path} is not a run folder (no such folder)")
         if not os.path.exists(path):
             raise RunFolderError(f"{self.path} is not a run folder (no config.json)")
-        return read_json(path, "configuration")
+        return read_json(path, "configuration", limit=CONFIG_FILE_BYTES)
 
     def make_generation_folders(self):
         for sub in GENERATION_FOLDERS:
@@ -117,8 +150,7 @@ class RunFolder:
             path = self.file(name)
             old = b""
             if os.path.exists(path):
-                with open(path, "rb") as f:
-                    old = f.read()
+                old = read_bytes(path, "statistics", limit=JSONL_BYTES[name])
                 if old and not old.endswith(b"\n"):
                     old = old[:old.rfind(b"\n") + 1]          # a torn last line (older runs)
             self._write(name, old + (json.dumps(obj, sort_keys=True) + "\n").encode())
@@ -126,7 +158,7 @@ class RunFolder:
     def read_stats(self, name="stats.jsonl"):
         """The rows of a JSON-lines file (a torn last line is left out); a line that is not
         UTF-8 JSON is a ``FileFormatError`` naming the file and line."""
-        rows = read_jsonl(self.file(name), "statistics")
+        rows = read_jsonl(self.file(name), "statistics", limit=JSONL_BYTES[name])
         for n, r in enumerate(rows, 1):
             g = r.get("generation")
             if not isinstance(g, int) or isinstance(g, bool) or g < 0:
@@ -154,9 +186,8 @@ class RunFolder:
             data = _jsonl(rows)
             path = self.file(name)
             if os.path.exists(path):
-                with open(path, "rb") as f:
-                    if f.read() == data:
-                        continue
+                if read_bytes(path, "statistics", limit=JSONL_BYTES[name]) == data:
+                    continue
             elif not rows:
                 continue
             self._write(name, data)
@@ -187,7 +218,8 @@ class RunFolder:
         path = self.file("checkpoint.npz")
         if not os.path.exists(path):
             raise RunFolderError(f"{self.path} has no checkpoint.npz to resume from")
-        meta, arrays = read_npz(path, "checkpoint", ["population"])
+        meta, arrays = read_npz(path, "checkpoint", ["population"],
+                                limit=checkpoint_bytes(population_shape))
         pop = arrays["population"]
         if meta.get("format") != CHECKPOINT_FORMAT:
             raise FileFormatError(f"{path} is not an evolution checkpoint")

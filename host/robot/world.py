@@ -19,11 +19,11 @@ from importlib import resources
 import numpy as np
 
 from machine.errors import FileFormatError
-from machine.files import parse_json, read_json
+from machine.files import json_bytes, parse_json, read_json
 
 __all__ = ["WorldError", "World", "load_world", "default_world", "world_names",
            "DEFAULT_WORLD", "FORMAT", "FORMAT_VERSION", "ROBOT_RADIUS_MM",
-           "MIN_WORLD_MM", "MAX_WORLD_MM", "MIN_FEATURE_MM"]
+           "MIN_WORLD_MM", "MAX_WORLD_MM", "MIN_FEATURE_MM", "MAX_WORLD_POINTS", "WORLD_FILE_BYTES"]
 
 FORMAT = "cbm-world"
 FORMAT_VERSION = 1
@@ -35,6 +35,12 @@ MIN_WORLD_MM = 200.0
 MAX_WORLD_MM = 50_000.0
 #: the smallest wall length or obstacle extent accepted (again a unit check)
 MIN_FEATURE_MM = 1.0
+#: the points a world's walls are drawn with, at most: the outline of the largest world at
+#: the finest feature (its perimeter, ``4 * MAX_WORLD_MM``, in steps of ``MIN_FEATURE_MM``)
+MAX_WORLD_POINTS = int(4 * MAX_WORLD_MM / MIN_FEATURE_MM)
+#: the most bytes a world file can take: two coordinates a point, and the header (name,
+#: description, size, centre, start)
+WORLD_FILE_BYTES = json_bytes(2 * MAX_WORLD_POINTS)
 
 _TOP_FIELDS = {"format", "version", "name", "units", "size", "centre", "boundary",
                "obstacles", "start", "description"}
@@ -340,7 +346,7 @@ def load_world(spec=None):
                        error=WorldError)
     else:
         source = spec
-        d = read_json(spec, "world", mapping=False, error=WorldError)
+        d = read_json(spec, "world", mapping=False, error=WorldError, limit=WORLD_FILE_BYTES)
     return World.from_dict(d, source)
 
 

@@ -360,3 +360,31 @@ def test_constructor_refuses_fractional_and_boolean_sizes():
         Chromosome(np.zeros(512, np.uint16), (8.5, 8, 8))
     with pytest.raises(ConfigError, match="chromosome size must be three positive integers"):
         Chromosome(np.zeros(64, np.uint16), (True, 8, 8))
+
+
+def test_the_largest_chromosomes_fit_the_file_limits_and_a_larger_file_is_refused(tmp_path):
+    import json
+    from machine.chromosome import (CHROMOSOME_JSON_BYTES, CHROMOSOME_NPZ_BYTES, FORMAT,
+                                    FORMAT_VERSION, JSON_SEGMENT_LIMIT)
+    from machine.geometry import MAX_CELLS
+    size = (128, 128, 64)
+    assert size[0] * size[1] * size[2] == MAX_CELLS
+    # the largest box, written by the toolkit, loads
+    segs = np.full(MAX_CELLS, (1 << 13) - 1, np.uint16)
+    for name in ("big.json", "big.npz"):
+        Chromosome(segs, size, "codi-1bit").save(tmp_path / name, info={"generation": 7})
+        assert np.array_equal(Chromosome.load(tmp_path / name).segments, segs)
+    # ... and written by hand, pretty-printed, every segment the widest value the reader
+    # takes (refused as no segment value, but only once read), it is within the limit
+    doc = {"format": FORMAT, "version": FORMAT_VERSION, "size": list(size), "preset": "codi-1bit",
+           "segments": [JSON_SEGMENT_LIMIT - 1] * MAX_CELLS}
+    assert len(json.dumps(doc, indent=8)) <= CHROMOSOME_JSON_BYTES
+    wide = tmp_path / "wide.npz"
+    np.savez(wide, segments=np.zeros(MAX_CELLS, np.int64), meta=np.array(json.dumps(doc | {"segments": 0})))
+    assert wide.stat().st_size <= CHROMOSOME_NPZ_BYTES
+    for name, limit in (("huge.json", CHROMOSOME_JSON_BYTES), ("huge.npz", CHROMOSOME_NPZ_BYTES)):
+        with open(tmp_path / name, "wb") as f:
+            f.truncate(limit + 1)                         # sparse: nothing to read
+        with pytest.raises(FileFormatError, match=rf"{name} is {limit + 1} bytes, more than a "
+                                                  rf"chromosome file can be \({limit}\)"):
+            Chromosome.load(tmp_path / name)

@@ -585,3 +585,92 @@ def test_bad_options_of_the_other_commands(pristine, data, which, monkeypatch):
     names = _names(opt) + [value] + (["-o"] if opt == "--output" else [])
     with _workspace(pristine) as w:
         _refused(w, [*BASE[command], opt, value], *names)
+
+
+# FIFOs and links to /dev/zero in place of every input file ---------------------------------
+#
+# A reader that opened a FIFO would wait for a writer for ever, and one that read /dev/zero
+# would never finish: each command runs in a child process with a timeout, so that such a
+# regression fails here instead of hanging the test run.
+
+#: (command line, the input file it reads, relative to the workspace)
+SPECIAL_FILE_CASES = {
+    "replay chromosome .json": (["replay", "chrom.json", "--out", "out", "--samples", "5"], "chrom.json"),
+    "replay chromosome .npz": (["replay", "chrom.npz", "--out", "out", "--samples", "5"], "chrom.npz"),
+    "replay --world": (["replay", "chrom.json", "--out", "out", "--samples", "5", "--world",
+                        "world.json"], "world.json"),
+    "replay --params": (["replay", "chrom.json", "--out", "out", "--samples", "5", "--params",
+                         "run/config.json"], "run/config.json"),
+    "simulate chromosome": (["simulate", "chrom.json"], "chrom.json"),
+    "evolve --world": (["evolve", "--generations", "1", "--population", "4", "--max-samples", "5",
+                        "--world", "world.json", "--out", "newrun", "--workers", "1",
+                        "--no-progress"], "world.json"),
+    **{f"evolve --resume {name}": (["evolve", "--resume", "run", "--workers", "1", "--no-progress"],
+                                   f"run/{name}")
+       for name in ("config.json", "checkpoint.npz", "stats.jsonl", "timing.jsonl",
+                    "best/gen_0000.json")},
+    **{f"vectors {name}": (["vectors", "--replay", "emulator", "--out", "vec"], path)
+       for name, path in (("index.json", "vec/index.json"),
+                          *((n, f"vec/{VECTOR_CASE}/{n}") for n in
+                            ("case.json", "genotype.hex", "growth.hex", "signal.hex")))},
+}
+
+_SPECIAL_CHILD = """
+import contextlib, io, json, os, sys
+from host.commands.cli import main
+for folder, argv in json.loads(sys.argv[1]):
+    out, err = io.StringIO(), io.StringIO()
+    os.chdir(folder)
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(argv)
+    print(json.dumps([rc, out.getvalue()[-300:], err.getvalue()]), flush=True)
+"""
+
+
+def _lsnapshot(folder):
+    """``_snapshot`` that never opens a special file: a link is its target, a FIFO its kind."""
+    out = {}
+    for base, dirs, names in os.walk(folder):
+        for d in dirs:
+            out[os.path.relpath(os.path.join(base, d), folder) + "/"] = b""
+        for n in names:
+            p = os.path.join(base, n)
+            if os.path.islink(p):
+                out[os.path.relpath(p, folder)] = ("link", os.readlink(p))
+            elif not os.path.isfile(p):
+                out[os.path.relpath(p, folder)] = ("special", os.lstat(p).st_mode)
+            else:
+                with open(p, "rb") as f:
+                    out[os.path.relpath(p, folder)] = f.read()
+    return out
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo") or not os.path.exists("/dev/zero"),
+                    reason="POSIX FIFOs and /dev/zero")
+@pytest.mark.parametrize("case", sorted(SPECIAL_FILE_CASES))
+def test_a_fifo_or_a_link_to_dev_zero_for_an_input_file(pristine, case):
+    import subprocess
+    import sys
+    from repo_paths import REPO
+    argv, rel = SPECIAL_FILE_CASES[case]
+    with _workspace(pristine) as fifo_w, _workspace(pristine) as zero_w:
+        os.remove(os.path.join(fifo_w, rel))
+        os.mkfifo(os.path.join(fifo_w, rel))
+        os.remove(os.path.join(zero_w, rel))
+        os.symlink("/dev/zero", os.path.join(zero_w, rel))
+        before = {w: _lsnapshot(w) for w in (fifo_w, zero_w)}
+        r = subprocess.run([sys.executable, "-c", _SPECIAL_CHILD,
+                            json.dumps([[fifo_w, argv], [zero_w, argv]])],
+                           capture_output=True, text=True, timeout=120,
+                           env=dict(os.environ, PYTHONPATH=str(REPO)))
+        assert r.returncode == 0, r.stderr[-2000:]
+        results = [json.loads(line) for line in r.stdout.splitlines()]
+        assert len(results) == 2, r.stdout
+        for (rc, out, err), what, w in zip(results, ("a named pipe (FIFO)", "a character device "
+                                                     "(/dev/zero)"), (fifo_w, zero_w)):
+            lines = err.strip().splitlines()
+            assert rc == 2, (case, rc, out, err)
+            assert len(lines) == 1 and "Traceback" not in err, lines
+            assert lines[0].startswith(f"cbm {argv[0]}: error: ")
+            assert f"{rel} is {what}, not a regular file" in lines[0], lines[0]
+            assert _lsnapshot(w) == before[w], "a file was created or changed"

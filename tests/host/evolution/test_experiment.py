@@ -296,7 +296,7 @@ def test_overwide_checkpoint_is_refused_before_the_statistics_are_cut(tmp_path, 
     from machine.files import read_npz, write_npz
     out = tmp_path / "run"
     run_evolution(out, small_config(), workers=1, progress=False)          # 3 generations
-    meta, arrays = read_npz(out / "checkpoint.npz", "checkpoint", ["population"])
+    meta, arrays = read_npz(out / "checkpoint.npz", "checkpoint", ["population"], limit=1 << 20)
     pop = arrays["population"].copy()
     pop[2, 17] = 0x1FF                                     # wider than cho-song's 7 bits
     write_npz(out / "checkpoint.npz", dict(meta, generation=1), population=pop)
@@ -325,3 +325,20 @@ def test_resume_refuses_a_missing_champion(tmp_path, capsys):
     assert cbm(["evolve", "--resume", str(out), "--no-progress"]) == 2
     assert "gen_0000.json" in _err(capsys)
     assert (out / "stats.jsonl").read_bytes() == before
+
+
+def test_the_run_files_fit_the_sizes_the_run_folder_allows(reference_run):
+    # the limits of the run folder's readers are derived from the fields the run writes:
+    # the rows a real run wrote use those fields only, and every file fits its limit
+    from host.evolution.runfolder import (CONFIG_FILE_BYTES, JSONL_BYTES, MAX_GENERATIONS,
+                                          STATS_FIELDS, TIMING_FIELDS, checkpoint_bytes)
+    rows = [json.loads(l) for l in (reference_run / "stats.jsonl").read_text().splitlines()]
+    assert set().union(*rows) <= set(STATS_FIELDS)
+    assert set(next(r for r in rows if "champion_index" in r)) == set(STATS_FIELDS)
+    timing = [json.loads(l) for l in (reference_run / "timing.jsonl").read_text().splitlines()]
+    assert all(set(r) == set(TIMING_FIELDS) for r in timing)
+    for name in JSONL_BYTES:
+        size = (reference_run / name).stat().st_size
+        assert size * MAX_GENERATIONS / len(rows) <= JSONL_BYTES[name], name
+    assert (reference_run / "checkpoint.npz").stat().st_size <= checkpoint_bytes((6, 512))
+    assert (reference_run / "config.json").stat().st_size <= CONFIG_FILE_BYTES

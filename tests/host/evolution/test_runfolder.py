@@ -74,3 +74,37 @@ def test_not_a_run_folder(tmp_path):
     (tmp_path / "config.json").write_text("{broken")
     with pytest.raises(FileFormatError, match="config.json is corrupt"):
         RunFolder(tmp_path).read_config()
+
+
+def test_a_row_of_the_longest_numbers_fits_and_a_larger_file_is_refused(tmp_path, monkeypatch):
+    import json
+    from host.evolution import runfolder
+    # every field at the longest number Python writes, pretty-printed: within one row's share
+    for name, fields in (("stats.jsonl", runfolder.STATS_FIELDS), ("timing.jsonl", runfolder.TIMING_FIELDS)):
+        row = json.dumps({k: -2.2250738585072014e-308 for k in fields}, indent=4) + "\n"
+        assert len(row) * runfolder.MAX_GENERATIONS <= runfolder.JSONL_BYTES[name], name
+    rf = RunFolder(tmp_path)
+    rf.create({"x": 1})
+    rf.append_stats({"generation": 0, "best": 0.5}, {"generation": 0, "seconds": 1.0})
+    size = (tmp_path / "stats.jsonl").stat().st_size
+    monkeypatch.setitem(runfolder.JSONL_BYTES, "stats.jsonl", size - 1)
+    with pytest.raises(FileFormatError, match=rf"stats.jsonl is {size} bytes, more than a "
+                                              rf"statistics file can be \({size - 1}\)"):
+        rf.read_stats()
+    before = (tmp_path / "stats.jsonl").read_bytes()
+    with pytest.raises(FileFormatError, match="more than a statistics file can be"):
+        rf.append_stats({"generation": 1, "best": 0.5})
+    assert (tmp_path / "stats.jsonl").read_bytes() == before
+
+
+def test_a_checkpoint_larger_than_its_population_can_be_is_refused(tmp_path):
+    from host.evolution.runfolder import checkpoint_bytes
+    rf = RunFolder(tmp_path)
+    rf.create({"x": 1})
+    d = config_digest({"x": 1})
+    rf.save_checkpoint(0, np.zeros((3, 4), np.uint16), d)
+    with open(tmp_path / "checkpoint.npz", "ab") as f:
+        f.truncate(checkpoint_bytes((3, 4)) + 1)           # sparse: nothing written
+    with pytest.raises(FileFormatError, match=r"checkpoint.npz is \d+ bytes, more than a "
+                                              r"checkpoint file can be"):
+        rf.load_checkpoint(d, (3, 4))

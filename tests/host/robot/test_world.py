@@ -205,3 +205,19 @@ def test_mutating_the_input_dict_does_not_change_the_world():
     w = World.from_dict(copy.deepcopy(d))
     d["start"]["x"] = 0
     assert w.start[0] == 500
+
+
+def test_the_largest_world_fits_the_file_limit_and_a_larger_file_is_refused(tmp_path):
+    from host.robot.world import MAX_WORLD_POINTS, WORLD_FILE_BYTES
+    # the most points a world's walls hold, every coordinate the longest number Python
+    # writes, one value a line: within the limit
+    doc = load_world("square").to_dict()
+    doc["boundary"] = [[-2.2250738585072014e-308, -2.2250738585072014e-308]] * MAX_WORLD_POINTS
+    doc["description"] = "d" * 10_000
+    assert len(json.dumps(doc, indent=4)) <= WORLD_FILE_BYTES
+    big = tmp_path / "big.json"
+    with open(big, "wb") as f:
+        f.truncate(WORLD_FILE_BYTES + 1)                    # sparse: nothing to read
+    with pytest.raises(WorldError, match=rf"big.json is {WORLD_FILE_BYTES + 1} bytes, more than "
+                                         rf"a world file can be \({WORLD_FILE_BYTES}\)"):
+        load_world(str(big))
