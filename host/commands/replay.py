@@ -14,7 +14,7 @@ from machine.checks import check_int
 from machine.errors import CbmError, ChromosomeError, ConfigError
 from machine.files import check_output_folder, read_json
 from host.robot.interface import BrainInterface
-from host.device import check_device, get_backend
+from host.device import check_device, get_backend, probe_device
 from host.robot.episode import EpisodeParams
 from host.robot.record import FILES, replay
 from host.robot.world import DEFAULT_WORLD, load_world, world_names
@@ -91,7 +91,9 @@ def main(args):
     backend = get_backend(args.device, args.lanes)
     if args.lanes is not None:
         Design(cfg, args.lanes)                # refuse bad lanes before anything is written
-    os.makedirs(args.out, exist_ok=True)
+    # a serial port must open and hold this machine before --out is made (replay makes it
+    # once the trials have run)
+    probe_device(args.device, Design.of(cfg, args.lanes))
     res = replay(segments, world, args.seed, params, args.out, backend=backend,
                  extra={"chromosome": os.path.abspath(args.chromosome), "device": args.device})
     T = params.trials.trials

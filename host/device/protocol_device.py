@@ -9,10 +9,26 @@ against the timing model: the machine must answer on exactly the predicted cycle
 
 import numpy as np
 
+from hdl.protocol import MAGIC
+
 from .base import Device, DeviceError, DeviceStatus
 from .protocol import Protocol
 
 __all__ = ["ProtocolDevice"]
+
+
+#: what each INFO word says (``hdl.protocol.info_words``)
+_INFO_FIELDS = ("magic", "X", "Y", "Z", "lanes", "preset and neuron activity", "inputs and channels",
+                "growth ticks, drive and channel bits")
+
+
+def _info_difference(got, want):
+    """How an INFO answer differs from the expected one, in words."""
+    if not got or got[0] != MAGIC:
+        return (f"no CBM machine of this protocol answered (magic {got[0]:#010x}, expected "
+                f"{MAGIC:#010x})" if got else "an empty INFO answer")
+    return ", ".join(f"{name} {g:#x} (expected {w:#x})" if k >= 5 else f"{name} {g} (expected {w})"
+                     for k, (name, g, w) in enumerate(zip(_INFO_FIELDS, got, want)) if g != w)
 
 
 class ProtocolDevice(Device):
@@ -26,6 +42,10 @@ class ProtocolDevice(Device):
         self._transports = list(transports)
         self.check_timing = check_timing
         self.last_cycles = np.zeros(self.n_modules, np.int64)
+
+    def where(self, b):
+        """Module ``b``, as errors name it."""
+        return f"{self.name} module {b}"
 
     def _answers(self, requests):
         """``(packet, cycles or None)`` of ``requests[b]`` on module b: one transaction per
@@ -53,14 +73,14 @@ class ProtocolDevice(Device):
             try:
                 out.append(req.decode(packet))
             except Exception as e:
-                raise DeviceError(f"{self.name} module {b}: {e}") from None
+                raise DeviceError(f"{self.where(b)}: {e}") from None
             if took is None:
-                raise DeviceError(f"{self.name} module {b}: {req.name} never raised done")
+                raise DeviceError(f"{self.where(b)}: {req.name} never raised done")
             cycles[b] = took
             if self.check_timing:
                 want = expected_cycles(out[-1]) if callable(expected_cycles) else expected_cycles
                 if want is not None and cycles[b] != want:
-                    raise DeviceError(f"{self.name} module {b}: {req.name} took {cycles[b]} cycles, "
+                    raise DeviceError(f"{self.where(b)}: {req.name} took {cycles[b]} cycles, "
                                       f"the timing model says {want}")
         self.last_cycles = cycles
         return out
@@ -103,8 +123,8 @@ class ProtocolDevice(Device):
         want = self.protocol.expected_info()
         for b, words in enumerate(res):
             if list(words) != list(want):
-                raise DeviceError(f"{self.name} module {b}: INFO {words} does not describe this "
-                                  f"configuration ({want})")
+                raise DeviceError(f"{self.where(b)}: INFO does not describe this configuration: "
+                                  f"{_info_difference(list(words), list(want))}")
         return res
 
     def select(self, keep):

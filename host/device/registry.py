@@ -11,7 +11,7 @@ from machine.chromosome import validate_segments
 
 from .base import DeviceModules
 
-__all__ = ["DEVICES", "open_device", "check_device", "DeviceBackend", "get_backend"]
+__all__ = ["DEVICES", "open_device", "check_device", "probe_device", "DeviceBackend", "get_backend"]
 
 #: device name -> one-line description
 DEVICES = {
@@ -51,6 +51,28 @@ def open_device(name, design: Design, n_modules, **options):
         return SimDevice(design, n_modules, **options)
     from .verilator import VerilatorDevice
     return VerilatorDevice(design, n_modules, **options)
+
+
+def probe_device(name, design: Design, **options):
+    """Open the device ``name`` for ``design`` and close it again: a command calls this
+    before it creates any output, so that a device that cannot be opened is one error and
+    nothing is written.
+
+    Only the devices that can be missing or wrong are opened: ``serial`` (every port is
+    opened, its link reset and its machine's INFO compared with ``design``) and
+    ``verilator`` (the machine is compiled, or found in the cache); the others need nothing
+    but this toolkit.
+    """
+    check_device(name)
+    if name.startswith("serial"):
+        from .serial import parse_serial_spec, serial_ports
+        port = parse_serial_spec(name)[0] if name.startswith("serial:") else options.get("port")
+        n_modules = len(serial_ports(port)) if port is not None else 1
+    elif name == "verilator":
+        n_modules = 1
+    else:
+        return
+    open_device(name, design, n_modules, **options).close()
 
 
 class DeviceBackend:

@@ -20,9 +20,13 @@ from .base import DeviceError
 from .protocol import Protocol
 from .protocol_device import ProtocolDevice
 
-__all__ = ["SerialDevice", "SerialTransport", "parse_serial_spec", "DEFAULT_BAUD"]
+__all__ = ["SerialDevice", "SerialTransport", "parse_serial_spec", "serial_ports", "DEFAULT_BAUD",
+           "RESET_WAIT_S"]
 
 DEFAULT_BAUD = 115200
+#: seconds the link reset that opens a port may take before the port is refused as having no
+#: machine (a RESET frame is sent every ``timeout`` seconds meanwhile)
+RESET_WAIT_S = 5.0
 
 
 def parse_serial_spec(spec):
@@ -40,16 +44,24 @@ def parse_serial_spec(spec):
     return text, baud
 
 
+def serial_ports(port):
+    """The ports of a ``PORT[,PORT...]`` list, one per module."""
+    return [p for p in str(port).split(",") if p]
+
+
 class SerialTransport:
     """The framed link to one machine (the host side of ``hdl.serial_format``).
 
     ``timeout``: seconds without an answer before a frame is resent (or, for responses,
     asked for again); ``max_wait``: seconds a command may take in all before the device
-    gives up; ``retries``: resends of one command frame before giving up.
+    gives up; ``retries``: resends of one command frame before giving up; ``reset_wait``:
+    seconds the link reset on opening may take (default ``RESET_WAIT_S``).  Every failure of
+    the port (it cannot be opened, it closes, no machine answers) is a ``DeviceError``
+    naming the port.
     """
 
     def __init__(self, port, design, baud=DEFAULT_BAUD, frame_words=fmt.FRAME_WORDS,
-                 timeout=0.5, max_wait=120.0, retries=50):
+                 timeout=0.5, max_wait=120.0, retries=50, reset_wait=None):
         try:
             import serial
         except ImportError:
@@ -59,9 +71,11 @@ class SerialTransport:
             self._ser = serial.serial_for_url(port, baudrate=baud, timeout=0.01)
         except (serial.SerialException, ValueError, OSError) as e:
             raise DeviceError(f"cannot open serial port {port!r}: {e}") from None
+        self._link_errors = (serial.SerialException, OSError)
         self.port, self.baud = port, baud
         self.frame_words = frame_words
         self.timeout, self.max_wait, self.retries = timeout, max_wait, retries
+        self.reset_wait = RESET_WAIT_S if reset_wait is None else float(reset_wait)
         self._dec = fmt.FrameDecoder(fmt.DEVICE_SYNC, max_words=255)
         self._cmd_seq = 0
         self._rsp_seq = 0               # the next response frame expected
@@ -70,26 +84,41 @@ class SerialTransport:
         self._early = []
         self.stats = {"cmd_frames": 0, "cmd_naks": 0, "cmd_timeouts": 0, "rsp_frames": 0,
                       "rsp_bad": 0, "rsp_timeouts": 0, "rsp_duplicates": 0}
-        self._reset()
+        try:
+            self._reset()
+        except BaseException:
+            self.close()
+            raise
 
     # ------------------------------------------------------------------ bytes and frames
+    def _link_failed(self, e):
+        return DeviceError(f"serial port {self.port}: the link failed "
+                           f"({' '.join(str(e).split()) or type(e).__name__})")
+
     def _send(self, kind, seq, words=()):
-        self._ser.write(fmt.encode_frame(fmt.HOST_SYNC, kind, seq, words))
-        self._ser.flush()
+        try:
+            self._ser.write(fmt.encode_frame(fmt.HOST_SYNC, kind, seq, words))
+            self._ser.flush()
+        except self._link_errors as e:
+            raise self._link_failed(e) from None
 
     def _next_frame(self, deadline):
-        """The next frame from the machine, or None at ``deadline``."""
+        """The next frame from the machine, or None at ``deadline`` (also while bytes that
+        hold no frame keep coming)."""
         while True:
             if self._pending:
                 return self._pending.pop(0)
-            data = self._ser.read(max(1, self._ser.in_waiting))
+            try:
+                data = self._ser.read(max(1, self._ser.in_waiting))
+            except self._link_errors as e:
+                raise self._link_failed(e) from None
             if data:
                 self._pending.extend(self._dec.feed(data))
-                continue
-            if time.monotonic() >= deadline:
+            if not self._pending and time.monotonic() >= deadline:
                 return None
 
     def _reset(self):
+        start = time.monotonic()
         for _ in range(self.retries):
             self._send(fmt.RESET, 0)
             deadline = time.monotonic() + self.timeout
@@ -102,7 +131,11 @@ class SerialTransport:
                     self._cmd_seq = self._rsp_seq = 0
                     self._pending.clear()
                     return
-        raise DeviceError(f"serial port {self.port}: no machine answered (link reset)")
+            if time.monotonic() - start >= self.reset_wait:
+                break
+        raise DeviceError(f"serial port {self.port}: no machine answered the link reset within "
+                          f"{time.monotonic() - start:.1f} s (a board built by cbm build, at "
+                          f"{self.baud} baud?)")
 
     def _send_command_frame(self, words, start):
         seq = self._cmd_seq
@@ -199,7 +232,7 @@ class SerialDevice(ProtocolDevice):
                  **options):
         if port is None:
             raise DeviceError("the serial device needs a port: --device serial:PORT[@BAUD]")
-        ports = [p for p in str(port).split(",") if p]
+        ports = serial_ports(port)
         if len(ports) != n_modules:
             raise DeviceError(f"the serial device has {len(ports)} machine(s) ({port}); this "
                               f"run needs {n_modules} (one port per module, comma-separated)")
@@ -212,7 +245,14 @@ class SerialDevice(ProtocolDevice):
                 t.close()
             raise
         super().__init__(design, transports, check_timing)
-        self.info()                                 # every board is built for this design
+        try:
+            self.info()                             # every board is built for this design
+        except BaseException:
+            self.close()
+            raise
+
+    def where(self, b):
+        return f"serial port {self._transports[b].port}"
 
     @property
     def stats(self):

@@ -23,7 +23,7 @@ import numpy as np
 from machine import Chromosome
 from machine.chromosome import validate_segments
 from machine.errors import ChromosomeError, ConfigError
-from host.device import check_device, get_backend
+from host.device import check_device, get_backend, probe_device
 from machine.design import Design
 from host.robot.episode import EpisodeParams, evaluate_trials
 from host.robot.interface import InterfaceParams
@@ -278,8 +278,10 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
 
     Everything is checked before anything is written: the configuration, the device and
     lanes, the folder, on resume every file of the run (configuration, checkpoint and its
-    segments, statistics), and the evaluator (a Dask scheduler must answer) is connected
-    before the folder is created.  ``written``, a list, receives the paths (relative to
+    segments, statistics); the device is opened once and closed (``probe_device``: a serial
+    port must open and hold a machine of this configuration; not on Dask, whose workers
+    open their own) and the evaluator (a Dask scheduler must answer) is connected before
+    the folder is created.  ``written``, a list, receives the paths (relative to
     the folder) this call wrote.  ``stop_after`` ends the call after that many generations
     have been evaluated (for tests of interruption; the run folder is left exactly as a
     kill would leave it).
@@ -325,6 +327,8 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
         population = initial_population(cfg, config.ga, config.seed)
 
     G, P = config.generations, config.ga.population
+    if not dask:                             # (on Dask the devices are the workers')
+        probe_device(device, Design.of(cfg, lanes))     # a port must open and hold this machine
     evaluator = make_evaluator(workers, dask, dask_timeout)     # a Dask scheduler must answer first
     bar = None
     try:

@@ -135,3 +135,87 @@ def test_a_robot_episode_over_the_serial_line_is_the_emulators(faulty, activity)
     assert got.samples[0] > 0
     if faulty:
         assert len(faults.done) == 5
+
+
+# ---------------------------------------------------------------------------- ports that hold no machine
+#
+# What a port may hold instead of a machine of this configuration (fake_serial.FakePort):
+# each is one DeviceError naming the port, within a bounded time (a device that waited for
+# ever would fail the thread's join here instead of hanging the test run).
+
+import threading                                            # noqa: E402
+import time                                                 # noqa: E402
+
+from fake_serial import FakePort                            # noqa: E402
+from hdl.protocol import info_words                         # noqa: E402
+from host.device import probe_device                        # noqa: E402
+from host.device import serial as serial_dev                # noqa: E402
+from machine import MachineConfig                           # noqa: E402
+
+
+def _probe_in_time(spec, design, seconds=20):
+    """``probe_device(spec, design)`` in a thread: the exception it raised (None if none)
+    and the seconds it took; it must end within ``seconds``."""
+    box, t0 = {}, time.monotonic()
+
+    def run():
+        try:
+            probe_device(spec, design)
+            box["error"] = None
+        except BaseException as e:                           # noqa: BLE001 (reported below)
+            box["error"] = e
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    t.join(seconds)
+    assert not t.is_alive(), f"probing {spec} did not end within {seconds} s"
+    return box["error"], time.monotonic() - t0
+
+
+@pytest.fixture
+def quick_reset(monkeypatch):
+    monkeypatch.setattr(serial_dev, "RESET_WAIT_S", 1.0)
+
+
+@pytest.mark.parametrize("mode", ["silent", "garbage"])
+def test_a_port_with_no_machine_behind_it_is_refused_in_bounded_time(small_design, quick_reset, mode):
+    with FakePort(mode) as port:
+        err, took = _probe_in_time("serial:" + port.url, small_design)
+    assert isinstance(err, DeviceError), err
+    assert str(err).startswith(f"serial port {port.url}: no machine answered the link reset within ")
+    assert took < 5
+
+
+def test_a_port_whose_other_end_goes_away_is_one_clear_error(small_design):
+    with FakePort("close") as port:
+        err, _ = _probe_in_time("serial:" + port.url, small_design)
+    assert isinstance(err, DeviceError), repr(err)
+    assert str(err).startswith(f"serial port {port.url}: the link failed (")
+
+
+def test_a_machine_of_this_configuration_passes_the_probe(small_design):
+    # the fake machine is a fair stand-in: answering this design's INFO, it is accepted
+    with FakePort("machine", info_words(small_design)) as port:
+        err, _ = _probe_in_time("serial:" + port.url, small_design)
+        assert err is None and port.connections == 1
+
+
+def test_a_machine_of_another_configuration_is_refused(small_design, small_config):
+    other = Design(MachineConfig("6x4x2", "cho-song", input_cells=small_config.input_cells,
+                                 channels=small_config.channels), 2)
+    with FakePort("machine", info_words(other)) as port:
+        err, _ = _probe_in_time("serial:" + port.url, small_design)
+    assert isinstance(err, DeviceError), repr(err)
+    assert str(err) == (f"serial port {port.url}: INFO does not describe this configuration: "
+                        f"X 6 (expected 4)")
+    with FakePort("machine", [0xDEADBEEF] + info_words(small_design)[1:]) as port:
+        err, _ = _probe_in_time("serial:" + port.url, small_design)
+    assert str(err) == (f"serial port {port.url}: INFO does not describe this configuration: no "
+                        f"CBM machine of this protocol answered (magic 0xdeadbeef, expected "
+                        f"{info_words(small_design)[0]:#010x})")
+
+
+def test_the_probe_opens_every_port_of_a_list(small_design):
+    with FakePort("machine", info_words(small_design)) as good, FakePort("close") as bad:
+        err, _ = _probe_in_time(f"serial:{good.url},{bad.url}", small_design)
+        assert isinstance(err, DeviceError) and str(err).startswith(f"serial port {bad.url}: ")
+        assert good.connections == 1
