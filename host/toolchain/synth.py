@@ -40,6 +40,7 @@ import time
 from dataclasses import asdict, dataclass, field
 
 from machine.errors import CbmError
+from machine.files import atomic_output
 from machine.timing import Timing
 from machine import Design
 from machine.checks import check_int
@@ -47,7 +48,7 @@ from machine.checks import check_int
 __all__ = ["SynthError", "FitError", "Part", "Target", "TARGETS", "SynthReport", "synthesize",
            "find_part", "find_tool", "tool_versions", "parse_yosys_stat", "parse_nextpnr_report",
            "parse_nextpnr_log", "check_fit", "lane_candidates", "SUPPORTED_TOOLS",
-           "check_tool_version", "abc9_failed", "critical_path_summary"]
+           "check_tool_version", "abc9_failed", "critical_path_summary", "keep_files"]
 
 #: the yowasp releases (package -> version series) the flow and the figures in
 #: docs/hardware.md were made with; pyproject.toml pins the same series.  The packers
@@ -516,8 +517,9 @@ def synthesize(config, lanes=1, target="ice40", part=None, package=None, freq_mh
             return _synthesize_in(tmp, text, config, lanes, timing, what, t, p, yosys, nextpnr,
                                   float(freq_mhz), seed, DEFAULT_NAME, modules)
     # kept files: the tools write in a private folder inside out_dir, and each finished file
-    # then replaces its name in out_dir at once (a failed run's logs too); a kept folder
-    # reused loses the earlier run's results first, so none is mistaken for this run's
+    # then replaces its name in out_dir through the atomic writer (synced, renamed: a log
+    # is whole or absent, a failed run's logs too); a kept folder reused loses the earlier
+    # run's results first, so none is mistaken for this run's
     os.makedirs(out_dir, exist_ok=True)
     for name in KEPT_FILES:
         if os.path.exists(os.path.join(out_dir, name)):
@@ -527,9 +529,18 @@ def synthesize(config, lanes=1, target="ice40", part=None, package=None, freq_mh
             return _synthesize_in(tmp, text, config, lanes, timing, what, t, p, yosys, nextpnr,
                                   float(freq_mhz), seed, DEFAULT_NAME, modules)
         finally:
-            for name in KEPT_FILES:
-                if os.path.exists(os.path.join(tmp, name)):
-                    os.replace(os.path.join(tmp, name), os.path.join(out_dir, name))
+            keep_files(tmp, out_dir, KEPT_FILES)
+
+
+def keep_files(work, out_dir, names):
+    """Move the files ``names`` that a tool finished in ``work`` into ``out_dir``, each
+    through ``machine.files.atomic_output`` (synced, renamed over its name: whole or
+    absent, never part of a file, whenever the process dies)."""
+    for name in names:
+        src = os.path.join(work, name)
+        if os.path.isfile(src):
+            with atomic_output(os.path.join(out_dir, name)) as tmp:
+                os.replace(src, tmp)
 
 
 def _synthesize_in(wd, text, config, lanes, timing, what, t, p, yosys, nextpnr, freq, seed, top,

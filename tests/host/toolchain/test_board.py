@@ -78,3 +78,87 @@ def test_cbm_build_ice40_hx8k_bitstream_with_a_pll_fed_from_a_plain_pin(capsys, 
     assert doc["board"] == "ice40-hx8k-b-evn" and doc["freq_mhz"] == 48.0 and doc["timing_met"]
     assert doc["utilisation"]["ICESTORM_PLL"][0] == 1
     assert "SB_PLL40_CORE" in (out_dir / "cbm_board.il").read_text()
+
+
+# ---------------------------------------------------------------------------- atomic results
+#
+# With a stand-in platform (fake_board) whose build writes known files: every file reaches
+# --out through machine.files' atomic writer, and build.json comes last, so a build killed
+# at any moment leaves each file whole or absent and build.json only beside its bitstream.
+
+import os                                                   # noqa: E402
+import signal                                               # noqa: E402
+import subprocess                                           # noqa: E402
+import sys                                                  # noqa: E402
+
+import fake_board                                           # noqa: E402
+from machine.files import KILL_ENV, write_points            # noqa: E402
+from repo_paths import REPO                                 # noqa: E402
+
+
+def _files(folder):
+    out = {}
+    for base, _, names in os.walk(folder):
+        for n in names:
+            with open(os.path.join(base, n), "rb") as f:
+                out[os.path.relpath(os.path.join(base, n), folder)] = f.read()
+    return out
+
+
+@pytest.fixture
+def stand_in(monkeypatch):
+    """Build with fake_board's platform in this process (undone after the test)."""
+    from host.toolchain import board
+    monkeypatch.setattr(fake_board, "install", lambda fail=False: (
+        monkeypatch.setattr(board, "_platform", lambda b: fake_board.FakePlatform(fail)),
+        monkeypatch.setattr(board, "find_tool", lambda name: name)))
+    return fake_board.build
+
+
+def test_a_board_build_writes_every_file_atomically_and_build_json_last(tmp_path, stand_in):
+    out = tmp_path / "b"
+    out.mkdir()
+    (out / "build.json").write_text('{"an": "earlier build"}\n')
+    write_points(reset=True)
+    report = stand_in(out)
+    files = _files(out)
+    assert {k: v for k, v in files.items() if k != "build.json"} == fake_board.PRODUCTS
+    # two write points for each file (machine.files.atomic_output), build.json's included
+    assert write_points() == 2 * (len(fake_board.PRODUCTS) + 1)
+    doc = json.loads(files["build.json"])
+    assert doc == report.as_dict() and doc["bitstream"] == str(out / "cbm_board.bin")
+    assert doc["board"] == "icebreaker" and doc["fmax_mhz"] == 31.5 and doc["timing_met"]
+
+
+def test_a_failed_board_build_keeps_its_logs_whole_and_writes_no_build_json(tmp_path, stand_in):
+    from host.toolchain.synth import SynthError
+    out = tmp_path / "b"
+    with pytest.raises(SynthError, match="the iCEBreaker \\(iCE40UP5K\\) build failed"):
+        stand_in(out, fail=True)
+    assert _files(out) == fake_board.FAILED
+
+
+def test_a_board_build_killed_at_any_write_point_leaves_no_torn_file(tmp_path):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(REPO / "tests" / "support")]))
+    total = 2 * (len(fake_board.PRODUCTS) + 1)
+    for n in range(1, total + 1):
+        out = tmp_path / f"k{n}"
+        out.mkdir()
+        (out / "build.json").write_text('{"an": "earlier build"}\n')
+        r = subprocess.run([sys.executable, str(REPO / "tests" / "support" / "fake_board.py"), str(out)],
+                           capture_output=True, text=True, timeout=120, cwd=REPO,
+                           env=dict(env, **{KILL_ENV: str(n)}))
+        assert r.returncode == -signal.SIGKILL and "built" not in r.stdout, (n, r.stderr[-500:])
+        files = _files(out)
+        # every file is one of the build's, whole (the temporaries are hidden dot-files and
+        # the tools' private folder, which a later build in the folder does not read)
+        kept = {k: v for k, v in files.items() if not os.path.basename(k).startswith(".")
+                and not k.startswith(".cbm-build-")}
+        assert "build.json" not in kept or kept.keys() == fake_board.PRODUCTS.keys() | {"build.json"}, n
+        for k, v in kept.items():
+            assert k == "build.json" or v == fake_board.PRODUCTS[k], (n, k)
+        if "build.json" in kept:
+            assert json.loads(kept["build.json"])["board"] == "icebreaker"
+    r = subprocess.run([sys.executable, str(REPO / "tests" / "support" / "fake_board.py"), str(tmp_path / "whole")],
+                       capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
+    assert r.returncode == 0 and "built" in r.stdout, r.stderr[-500:]

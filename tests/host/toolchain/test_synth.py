@@ -330,14 +330,53 @@ def test_real_run_of_a_module_array_ice40(tmp_path):
 def test_real_run_that_does_not_fit(tmp_path):
     """2x2x2 with 2 lanes needs more logic cells than an HX1K has (a real nextpnr refusal);
     the kept folder gets this run's logs, not an earlier run's results."""
+    from machine.files import write_points
     (tmp_path / "report.json").write_text("an earlier run's")
+    write_points(reset=True)
     with pytest.raises(synth.FitError, match=r"^2x2x2 cho-song with 2 lanes needs \d+ logic cells "
                                              r"\(ICESTORM_LC\); the iCE40 HX1K tq144 has 1280$"):
         synth.synthesize(machine_config("2x2x2"), 2, "ice40", "hx1k", out_dir=tmp_path)
     assert (tmp_path / "nextpnr.log").is_file() and (tmp_path / "design.v").is_file()
+    # each kept file (the logs with them) came through the atomic writer: two write points each
+    assert write_points() == 2 * len([p for p in tmp_path.iterdir() if p.name in synth.KEPT_FILES])
     report = tmp_path / "report.json"
     assert not report.exists() or report.read_text() != "an earlier run's"
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+def test_kept_files_reach_the_folder_through_the_atomic_writer(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    from machine.files import KILL_ENV, write_points
+    from repo_paths import REPO
+    work, out = tmp_path / "work", tmp_path / "out"
+    work.mkdir()
+    out.mkdir()
+    logs = {"yosys.log": b"yosys says\n" * 5000, "nextpnr.log": b"nextpnr says\n" * 5000}
+    for name, data in logs.items():
+        (work / name).write_bytes(data)
+    (out / "yosys.log").write_text("an earlier run's log")
+    write_points(reset=True)
+    synth.keep_files(work, out, ["yosys.log", "nextpnr.log", "stat.json"])    # stat.json: none
+    assert write_points() == 4 and {p.name: p.read_bytes() for p in out.iterdir()} == logs
+    assert list(work.iterdir()) == []
+    # killed at any of its write points: each log is the old one or the new one, whole
+    code = ("import sys; from host.toolchain.synth import keep_files; "
+            "keep_files(sys.argv[1], sys.argv[2], ['yosys.log', 'nextpnr.log'])")
+    for n in range(1, 5):
+        w, o = tmp_path / f"w{n}", tmp_path / f"o{n}"
+        w.mkdir()
+        o.mkdir()
+        for name, data in logs.items():
+            (w / name).write_bytes(data)
+        (o / "yosys.log").write_text("an earlier run's log")
+        r = subprocess.run([sys.executable, "-c", code, str(w), str(o)], cwd=REPO, timeout=120,
+                           env=dict(os.environ, PYTHONPATH=str(REPO), **{KILL_ENV: str(n)}))
+        assert r.returncode == -signal.SIGKILL
+        got = {p.name: p.read_bytes() for p in o.iterdir() if not p.name.startswith(".")}
+        assert got.get("yosys.log") in (b"an earlier run's log", logs["yosys.log"]), n
+        assert got.get("nextpnr.log") in (None, logs["nextpnr.log"]), n
 
 
 @pytest.mark.slow
