@@ -23,7 +23,7 @@ import numpy as np
 from machine import Chromosome
 from machine.chromosome import validate_segments
 from machine.errors import ChromosomeError, ConfigError
-from host.device import check_device, get_backend
+from host.device import check_device, get_backend, probe_device
 from machine.design import Design
 from host.robot.episode import EpisodeParams, evaluate_trials
 from host.robot.interface import InterfaceParams
@@ -34,7 +34,7 @@ from .champion import (VALIDATION_TRIAL, VALIDATION_TRIALS, Champion, candidates
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
-from .runfolder import RunFolder, RunFolderError, config_digest
+from .runfolder import MAX_GENERATIONS, RunFolder, RunFolderError, config_digest
 from host.robot.world import DEFAULT_WORLD, World, load_world, world_names
 from machine.checks import check_int, check_number
 from machine.params import Params, checker, integer, nested, param
@@ -73,7 +73,7 @@ class EvolutionConfig(Params):
     ga: GAParams = param(None, "the genetic algorithm", nested(GAParams), factory=GAParams)
     world: World = param(None, f"packaged world ({', '.join(world_names())}) or a world .json "
                          f"file", _world, default_text=DEFAULT_WORLD)
-    generations: int = param(30, "generations to run", integer(1, 1_000_000))
+    generations: int = param(30, "generations to run", integer(1, MAX_GENERATIONS))
     seed: int = param(0, "run seed", _seed)
 
     def _check(self):
@@ -288,8 +288,10 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
 
     Everything is checked before anything is written: the configuration, the device and
     lanes, the folder, on resume every file of the run (configuration, checkpoint and its
-    segments, statistics), and the evaluator (a Dask scheduler must answer) is connected
-    before the folder is created.  ``written``, a list, receives the paths (relative to
+    segments, statistics); the device is opened once and closed (``probe_device``: a serial
+    port must open and hold a machine of this configuration; not on Dask, whose workers
+    open their own) and the evaluator (a Dask scheduler must answer) is connected before
+    the folder is created.  ``written``, a list, receives the paths (relative to
     the folder) this call wrote.  ``stop_after`` ends the call after that many generations
     have been evaluated (for tests of interruption; the run folder is left exactly as a
     kill would leave it).
@@ -335,6 +337,8 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
         population = initial_population(cfg, config.ga, config.seed)
 
     G, P = config.generations, config.ga.population
+    if not dask:                             # (on Dask the devices are the workers')
+        probe_device(device, Design.of(cfg, lanes))     # a port must open and hold this machine
     evaluator = make_evaluator(workers, dask, dask_timeout)     # a Dask scheduler must answer first
     bar = None
     try:
