@@ -9,7 +9,7 @@ against the timing model: the machine must answer on exactly the predicted cycle
 
 import numpy as np
 
-from hdl.protocol import MAGIC
+from machine.protocol import MAGIC
 
 from .base import Device, DeviceError, DeviceStatus
 from .protocol import Protocol
@@ -17,7 +17,7 @@ from .protocol import Protocol
 __all__ = ["ProtocolDevice"]
 
 
-#: what each INFO word says (``hdl.protocol.info_words``)
+#: what each INFO word says (``machine.protocol.info_words``)
 _INFO_FIELDS = ("magic", "X", "Y", "Z", "lanes", "preset and neuron activity", "inputs and channels",
                 "growth ticks, drive and channel bits")
 

@@ -7,13 +7,13 @@ what pyserial's ``serial_for_url`` opens, as for the Verilated serial top
 - ``"silent"``: reads whatever comes and never answers (a port with nothing behind it);
 - ``"garbage"``: answers with an endless stream of bytes that hold no frame;
 - ``"close"``: closes the connection at once (the other end goes away);
-- ``"machine"``: a machine of the link's frame format (``hdl.serial_format``) that
+- ``"machine"``: a machine of the link's frame format (``machine.serial_format``) that
   answers RESET, acknowledges command frames and answers INFO with ``info`` (a list of
-  words: ``hdl.protocol.info_words`` of some design, or anything else) and STATUS with the
+  words: ``machine.protocol.info_words`` of some design, or anything else) and STATUS with the
   cycles an INFO takes (``machine.timing``): a machine built for another configuration,
   or one that is no CBM machine at all, that answers the protocol correctly otherwise.
 
-It uses the format's frame encoder and decoder (``hdl.serial_format``, whose CRC
+It uses the format's frame encoder and decoder (``machine.serial_format``, whose CRC
 ``tests/host/device/test_serial.py`` checks against CRC-16/CCITT-FALSE) and none of the
 host's transport.
 """
@@ -23,8 +23,8 @@ import select
 import socket
 import threading
 
-from hdl import serial_format as fmt
-from hdl.protocol import INFO_WORDS, OP_INFO, OP_STATUS, split_word
+from machine import serial_format as fmt
+from machine.protocol import INFO_WORDS, OP_INFO, OP_STATUS, split_word
 
 __all__ = ["FakePort"]
 

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from fake_serial import FakePort
-from hdl.protocol import info_words
+from machine.protocol import info_words
 from host.commands.cli import main as cbm
 from host.device import serial as serial_dev
 from host.robot.interface import BrainInterface

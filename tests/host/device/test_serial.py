@@ -147,7 +147,7 @@ import threading                                            # noqa: E402
 import time                                                 # noqa: E402
 
 from fake_serial import FakePort                            # noqa: E402
-from hdl.protocol import info_words                         # noqa: E402
+from machine.protocol import info_words                         # noqa: E402
 from host.device import probe_device                        # noqa: E402
 from host.device import serial as serial_dev                # noqa: E402
 from machine import MachineConfig                           # noqa: E402
