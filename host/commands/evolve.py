@@ -11,11 +11,13 @@ from machine.errors import ConfigError
 from machine.params import Params
 from host.device import DEVICES
 from host.evolution.champion import run_champion
-from host.evolution.experiment import EvolutionConfig, run_evolution
+from host.evolution.champion import VALIDATION_TRIALS
+from host.evolution.experiment import SENSING_TRIALS, EvolutionConfig, run_evolution
 from host.evolution.runfolder import GENERATION_FOLDERS, RunFolder, RunFolderError
 from host.evolution.cluster import DEFAULT_TIMEOUT
 from host.evolution.experiment import check_dask_timeout
-from host.commands.options import add_param_options, default_text, param_options, params_from_options
+from host.commands.options import (add_lanes_option, add_param_options, default_text,
+                                   device_from_args, param_options, params_from_options)
 
 #: the options that set the experiment: every parameter of ``EvolutionConfig`` (and of the
 #: parameter classes inside it) declared with ``option=True``, as ``(dest, path, spec, owner)``
@@ -36,8 +38,7 @@ def configure(p):
     r.add_argument("--device", default="engine",
                    help=f"where the CoDi machine runs: {', '.join(DEVICES)} (same results; default engine, "
                         f"the compiled model; emulator is the numpy golden model)")
-    r.add_argument("--lanes", type=int, default=None,
-                   help="cell-rule lanes of the sim/verilator machine (default 4, 2 or 1, whichever divides X)")
+    add_lanes_option(r)
     r.add_argument("--no-progress", action="store_true", help="no progress display")
 
 
@@ -108,6 +109,7 @@ def main(args):
         raise ConfigError(f"--workers must be at least 1, not {workers}")
     if args.dask:
         check_dask_timeout(args.dask_timeout)
+    device = device_from_args(args)
     if args.resume:
         if args.out:
             raise ConfigError("give either --out (a new run) or --resume (an old one), not both")
@@ -118,7 +120,7 @@ def main(args):
         folder = args.out or os.path.join("runs", f"seed-{config.seed}")
     written = []
     rows = run_evolution(folder, config, resume=bool(args.resume), workers=workers, dask=args.dask,
-                         device=args.device, progress=not args.no_progress, lanes=args.lanes,
+                         device=device, progress=not args.no_progress,
                          dask_timeout=args.dask_timeout, written=written)
     first = next((r["generation"] for r in rows if r["laps"] > 0), None)
     last = rows[-1]
@@ -127,9 +129,11 @@ def main(args):
           + (f"first lap in generation {first}" if first is not None else "no lap"))
     champ = run_champion(rows)
     if champ is not None:
+        n = SENSING_TRIALS
+        sighted, blind = (round(champ[k] * n) for k in ("champion_laps_sighted", "champion_laps_blind"))
         print(f"best.json: the champion of generation {champ['generation']} (individual "
-              f"{champ['champion_index']}, validation fitness {champ['champion_validation']:.3f}): "
-              f"laps {champ['champion_laps_sighted']:.0%} of fresh trials sighted, "
-              f"{champ['champion_laps_blind']:.0%} blind")
+              f"{champ['champion_index']}, validation fitness {champ['champion_validation']:.3f} "
+              f"over {VALIDATION_TRIALS} trials): it lapped {sighted} of {n} fresh trials sighted "
+              f"and {blind} of {n} blind (a quick check: bench/reproduce.py measures on more)")
     print(_written(folder, written))
     return 0

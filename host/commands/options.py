@@ -11,12 +11,14 @@ value is a ``ConfigError`` (``cbm`` prints it as one line and exits 2).
 import re
 from enum import Enum
 
+from machine.checks import check_int
 from machine.errors import ConfigError
 from machine.params import params_of
 
 from machine import machine_config
 
 __all__ = ["add_machine_options", "config_from_args", "parse_cell", "parse_lanes",
+           "add_lanes_option", "device_from_args",
            "param_options", "add_param_options", "params_from_options"]
 
 
@@ -26,7 +28,7 @@ def add_machine_options(p, size_default="8x8x8", preset_default="cho-song",
         p.add_argument("--size", default=size_default, help=f"box size XxYxZ (default {size_default})")
     p.add_argument("--preset", default=preset_default,
                    help=f"rule preset: cho-song or codi-1bit (default {preset_default or 'the chromosome file'})")
-    p.add_argument("--lanes", default="1", help=lanes_help)
+    add_lanes_option(p, "1", lanes_help)
     p.add_argument("--max-growth-ticks", default="256", help="growth tick limit (default 256)")
     p.add_argument("--drive-max", default="15", help="largest input drive (default 15)")
     p.add_argument("--input", action="append", default=None, metavar="X,Y,Z",
@@ -44,7 +46,22 @@ def _int_option(value, name):
 
 
 def parse_lanes(value):
-    return _int_option(value, "lanes")
+    """``--lanes``: a positive integer (None when the option was not given)."""
+    if value is None:
+        return None
+    return check_int(_int_option(value, "--lanes"), "--lanes", lo=1)
+
+
+def add_lanes_option(p, default=None, help="cell-rule lanes of the sim/verilator machine "
+                     "(default 4, 2 or 1, whichever divides X)"):
+    """The one ``--lanes`` option (read with ``parse_lanes``)."""
+    p.add_argument("--lanes", default=default, help=help)
+
+
+def device_from_args(args):
+    """The ``DeviceSpec`` of ``--device`` and ``--lanes``."""
+    from host.device import DeviceSpec
+    return DeviceSpec.parse(args.device, parse_lanes(args.lanes))
 
 
 def parse_cell(text, name="--input"):

@@ -9,12 +9,13 @@ channel sums, motor commands and fitness) into ``--out``.
 import dataclasses
 import os
 
-from machine import Chromosome, Design
+from machine import Chromosome
 from machine.checks import check_int
 from machine.errors import CbmError, ChromosomeError, ConfigError
 from machine.files import check_output_folder, read_json
 from host.robot.interface import BrainInterface
-from host.device import check_device, get_backend, probe_device
+from host.device import get_backend, probe_device
+from host.commands.options import add_lanes_option, device_from_args
 from host.robot.episode import EpisodeParams
 from host.robot.record import FILES, replay
 from host.robot.world import DEFAULT_WORLD, load_world, world_names
@@ -37,10 +38,10 @@ def configure(p):
     p.add_argument("--no-noise", action="store_true", help="switch sensor and motor noise off")
     p.add_argument("--device", default="engine",
                    help="where the CoDi machine runs: engine (the compiled model, default), emulator "
-                        "(the numpy golden model), sim (Amaranth simulation of the gateware) or "
-                        "verilator (the generated Verilog); same results")
-    p.add_argument("--lanes", type=int, default=None,
-                   help="cell-rule lanes of the sim/verilator machine (default 4, 2 or 1, whichever divides X)")
+                        "(the numpy golden model), sim (Amaranth simulation of the gateware), "
+                        "verilator (the generated Verilog) or serial:PORT[@BAUD] (a board built "
+                        "by cbm build); same results")
+    add_lanes_option(p)
     p.add_argument("--params", default=None,
                    help="episode parameters JSON (interface, robot, max_samples), or an evolution "
                         "run's config.json (its episode parameters and world); default: the "
@@ -69,7 +70,7 @@ def main(args):
     check_int(args.seed, "--seed", lo=0)
     if args.samples is not None:
         check_int(args.samples, "--samples", 1, 10_000_000)
-    check_device(args.device)
+    device = device_from_args(args)
     check_output_folder(args.out, "--out")
     params, run_world = _load_params(args.params)
     if args.samples is not None:
@@ -88,13 +89,10 @@ def main(args):
         segments = chrom.check_config(cfg)
     except CbmError as e:
         raise ChromosomeError(f"{args.chromosome}: {e}") from None
-    backend = get_backend(args.device, args.lanes)
-    if args.lanes is not None:
-        Design(cfg, args.lanes)                # refuse bad lanes before anything is written
-    # a serial port must open and hold this machine before --out is made (replay makes it
-    # once the trials have run)
-    probe_device(args.device, Design.of(cfg, args.lanes))
-    res = replay(segments, world, args.seed, params, args.out, backend=backend,
+    # lanes the box cannot take are refused, and a serial port must open and hold this
+    # machine, before --out is made (replay makes it once the trials have run)
+    probe_device(device, device.design(cfg))
+    res = replay(segments, world, args.seed, params, args.out, backend=get_backend(device),
                  extra={"chromosome": os.path.abspath(args.chromosome), "device": args.device})
     T = params.trials.trials
     print(f"world {world.name}, seed {args.seed}, device {args.device}"

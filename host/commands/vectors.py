@@ -7,7 +7,7 @@
 
 import os
 
-from machine.checks import check_int
+from host.commands.options import add_lanes_option, parse_lanes
 from machine.errors import CbmError
 from machine.files import check_output_folder
 from emulator.vectors import write_vectors, load_vectors, packaged_vectors
@@ -22,7 +22,7 @@ def configure(p):
     p.add_argument("--export", metavar="DIR",
                    help="write, per case, the host-protocol word streams (cmd.hex, expect.hex), the "
                         "machine's Verilog and the self-checking test bench replay_tb.v into DIR/<case>")
-    p.add_argument("--lanes", type=int, default=1, help="lanes of the hardware replayed (default 1)")
+    add_lanes_option(p, "1", help="lanes of the hardware replayed (default 1)")
 
 
 def _cases(args):
@@ -49,7 +49,7 @@ def _replay(case, simulator, lanes):
 
 
 def main(args):
-    check_int(args.lanes, "--lanes", lo=1, error=CbmError)
+    args.lanes = parse_lanes(args.lanes)
     replay = "emulator" if args.check else args.replay
     if replay:
         if replay not in SIMULATORS:

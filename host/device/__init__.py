@@ -6,8 +6,10 @@ simulator, or the generated Verilog under Verilator (see ``host.device.base``).
     dev.signal(drives, 16); sums = dev.read_outputs()
 
 - ``base``: ``Device`` (the protocol's commands for a batch of modules), ``DeviceModules``;
-- ``registry``: device names, ``open_device``, ``probe_device`` (open and close a device
-  before a command writes anything), ``DeviceBackend`` for the robot loop;
+- ``spec``: ``DeviceSpec``, the device (and its lanes, ports) as one value, read once from
+  ``--device`` / ``--lanes``;
+- ``registry``: ``open_device``, ``probe_device`` (open and close a device before a command
+  writes anything), ``DeviceBackend`` for the robot loop;
 - ``emulator``, ``sim``, ``verilator``, ``serial``: the back ends (``serial``: boards built
   by ``cbm build``, ``--device serial:PORT[@BAUD]``);
 - ``verilator_serial``: the Verilated serial top behind a loopback TCP port (pyserial
@@ -19,7 +21,8 @@ simulator, or the generated Verilog under Verilator (see ``host.device.base``).
 """
 
 from .base import Device, DeviceError, DeviceModules, DeviceStatus
-from .registry import DEVICES, DeviceBackend, check_device, get_backend, open_device, probe_device
+from .registry import (DEVICES, DeviceBackend, DeviceKind, DeviceSpec, get_backend, open_device,
+                       probe_device)
 
-__all__ = ["DEVICES", "open_device", "check_device", "probe_device", "get_backend", "Device", "DeviceBackend",
-           "DeviceError", "DeviceModules", "DeviceStatus"]
+__all__ = ["DEVICES", "DeviceKind", "DeviceSpec", "open_device", "probe_device", "get_backend",
+           "Device", "DeviceBackend", "DeviceError", "DeviceModules", "DeviceStatus"]

@@ -19,34 +19,13 @@ from machine import serial_format as fmt
 from .base import DeviceError
 from .protocol import Protocol
 from .protocol_device import ProtocolDevice
+from .spec import DEFAULT_BAUD
 
-__all__ = ["SerialDevice", "SerialTransport", "parse_serial_spec", "serial_ports", "DEFAULT_BAUD",
-           "RESET_WAIT_S"]
+__all__ = ["SerialDevice", "SerialTransport", "RESET_WAIT_S"]
 
-DEFAULT_BAUD = 115200
 #: seconds the link reset that opens a port may take before the port is refused as having no
 #: machine (a RESET frame is sent every ``timeout`` seconds meanwhile)
 RESET_WAIT_S = 5.0
-
-
-def parse_serial_spec(spec):
-    """``"serial:PORT[@BAUD]"`` (or ``"PORT[@BAUD]"``) -> ``(port, baud)``."""
-    text = spec[len("serial:"):] if spec.startswith("serial:") else spec
-    baud = DEFAULT_BAUD
-    if "@" in text:
-        head, tail = text.rsplit("@", 1)
-        if not tail.isdigit() or int(tail) <= 0:
-            raise DeviceError(f"serial device {spec!r}: the baud rate after '@' must be a "
-                              f"positive integer, not {tail!r}")
-        text, baud = head, int(tail)
-    if not text:
-        raise DeviceError(f"serial device {spec!r} names no port (serial:PORT[@BAUD])")
-    return text, baud
-
-
-def serial_ports(port):
-    """The ports of a ``PORT[,PORT...]`` list, one per module."""
-    return [p for p in str(port).split(",") if p]
 
 
 class SerialTransport:
@@ -228,14 +207,14 @@ class SerialTransport:
 class SerialDevice(ProtocolDevice):
     name = "serial"
 
-    def __init__(self, design, n_modules, port=None, baud=DEFAULT_BAUD, check_timing=True,
+    def __init__(self, design, n_modules, ports=(), baud=DEFAULT_BAUD, check_timing=True,
                  **options):
-        if port is None:
+        if not ports:
             raise DeviceError("the serial device needs a port: --device serial:PORT[@BAUD]")
-        ports = serial_ports(port)
         if len(ports) != n_modules:
-            raise DeviceError(f"the serial device has {len(ports)} machine(s) ({port}); this "
-                              f"run needs {n_modules} (one port per module, comma-separated)")
+            raise DeviceError(f"the serial device has {len(ports)} machine(s) "
+                              f"({','.join(ports)}); this run needs {n_modules} (one port per "
+                              f"module, comma-separated)")
         transports = []
         try:
             for p in ports:

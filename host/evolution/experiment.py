@@ -23,8 +23,7 @@ import numpy as np
 from machine import Chromosome
 from machine.chromosome import validate_segments
 from machine.errors import ChromosomeError, ConfigError
-from host.device import check_device, get_backend, probe_device
-from machine.design import Design
+from host.device import DeviceSpec, get_backend, probe_device
 from host.robot.episode import EpisodeParams, evaluate_trials
 from host.robot.interface import InterfaceParams
 from machine.presets import EARLIER_SEED_PROBABILITY, get_preset
@@ -120,15 +119,15 @@ def robot_seed(seed, generation, index):
     return np.random.SeedSequence([int(seed), int(generation), int(index)])
 
 
-def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices, device="engine",
-                   lanes=None, trials=None, first_trial=0):
+def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices,
+                   device=DeviceSpec(), trials=None, first_trial=0):
     """Evaluate some individuals of a generation (runs in a worker process or on Dask):
     each one's fitness is the mean over its trials, ``episode.trials`` of them from trial 0
-    unless ``trials`` / ``first_trial`` say otherwise."""
+    unless ``trials`` / ``first_trial`` say otherwise; ``device`` is a ``DeviceSpec``."""
     world = World.from_dict(world_dict, "world")
     params = EpisodeParams.from_dict(episode_dict)
     res = evaluate_trials(np.asarray(segments), world, params, seed, generation, indices,
-                          backend=get_backend(device, lanes), trials=trials, first_trial=first_trial)
+                          backend=get_backend(device), trials=trials, first_trial=first_trial)
     return {"fitness": res.fitness, "lap": res.lap, "lap_rate": res.lap_rate,
             "crash_rate": res.crash_rate, "samples": res.samples, "growth_ticks": res.growth_ticks,
             "neurons": res.neurons}
@@ -149,13 +148,13 @@ def is_check_generation(generation, generations):
     return generation == 0 or (generation + 1) % SENSING_EVERY == 0 or generation == generations - 1
 
 
-def sensing_check(config, segments, generation, index, device="engine", lanes=None,
+def sensing_check(config, segments, generation, index, device=DeviceSpec(),
                   trials=SENSING_TRIALS):
-    """``(sighted, blind)`` lap rates of one individual over fresh trials."""
+    """``(sighted, blind)`` lap rates of one individual over ``trials`` fresh trials."""
     out = []
     for blind in (False, True):
         r = evaluate_trials(np.asarray(segments)[None], config.world, config.episode, config.seed,
-                            generation, [index], backend=get_backend(device, lanes), trials=trials,
+                            generation, [index], backend=get_backend(device), trials=trials,
                             first_trial=FRESH_TRIAL, blind=blind)
         out.append(float(r.lap_rate[0]))
     return tuple(out)
@@ -234,8 +233,9 @@ def make_evaluator(workers=1, dask=None, dask_timeout=DEFAULT_TIMEOUT):
     return SerialEvaluator() if workers == 1 else PoolEvaluator(workers)
 
 
-def evaluate_population(config: EvolutionConfig, population, generation, evaluator, device="engine",
-                        on_chunk=None, lanes=None, indices=None, trials=None, first_trial=0):
+def evaluate_population(config: EvolutionConfig, population, generation, evaluator,
+                        device=DeviceSpec(), on_chunk=None, indices=None, trials=None,
+                        first_trial=0):
     """Evaluate a whole generation (or the individuals ``indices`` of it, ``population``
     then holding their chromosomes), split in chunks over the evaluator's workers; the
     trials are the evolution's unless ``trials`` / ``first_trial`` say otherwise."""
@@ -244,7 +244,7 @@ def evaluate_population(config: EvolutionConfig, population, generation, evaluat
     n_chunks = min(P, max(1, evaluator.n_workers))
     bounds = np.linspace(0, P, n_chunks + 1).round().astype(int)
     world_d, episode_d = config.world.to_dict(), config.episode.to_dict()
-    jobs = [(population[a:b], world_d, episode_d, config.seed, generation, indices[a:b], device, lanes,
+    jobs = [(population[a:b], world_d, episode_d, config.seed, generation, indices[a:b], device,
              trials, first_trial)
             for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
     out = {}
@@ -258,13 +258,12 @@ def evaluate_population(config: EvolutionConfig, population, generation, evaluat
 
 
 def choose_champion(config: EvolutionConfig, population, fitness, generation, evaluator,
-                    device="engine", lanes=None) -> Champion:
+                    device=DeviceSpec()) -> Champion:
     """The champion of a generation (``host.evolution.champion``): its candidates
     re-scored on their validation trials over the evaluator's workers."""
     cands = candidates(fitness)
     res = evaluate_population(config, np.asarray(population)[cands], generation, evaluator, device,
-                              lanes=lanes, indices=cands, trials=VALIDATION_TRIALS,
-                              first_trial=VALIDATION_TRIAL)
+                              indices=cands, trials=VALIDATION_TRIALS, first_trial=VALIDATION_TRIAL)
     return choose(generation, fitness, cands, res["fitness"], res["lap_rate"])
 
 
@@ -282,128 +281,155 @@ def _stats_row(generation, res):
 
 
 def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=1, dask=None,
-                  device="engine", progress=True, stop_after=None, lanes=None,
-                  dask_timeout=DEFAULT_TIMEOUT, written=None):
+                  device="engine", progress=True, stop_after=None, dask_timeout=DEFAULT_TIMEOUT,
+                  written=None):
     """Run (or resume) an experiment in ``folder``; returns the list of stats rows.
 
-    Everything is checked before anything is written: the configuration, the device and
-    lanes, the folder, on resume every file of the run (configuration, checkpoint and its
-    segments, statistics); the device is opened once and closed (``probe_device``: a serial
-    port must open and hold a machine of this configuration; not on Dask, whose workers
-    open their own) and the evaluator (a Dask scheduler must answer) is connected before
-    the folder is created.  ``written``, a list, receives the paths (relative to
-    the folder) this call wrote.  ``stop_after`` ends the call after that many generations
-    have been evaluated (for tests of interruption; the run folder is left exactly as a
-    kill would leave it).
+    ``device``: a ``DeviceSpec`` (or its ``--device`` text), with the lanes of the hardware
+    devices.  Everything is checked before anything is written: the configuration, the
+    device and its lanes, the folder, on resume every file of the run (configuration,
+    checkpoint and its segments, statistics); the device is opened once and closed
+    (``probe_device``: a serial port must open and hold a machine of this configuration; not
+    on Dask, whose workers open their own) and the evaluator (a Dask scheduler must answer)
+    is connected before the folder is created.  ``written``, a list, receives the paths
+    (relative to the folder) this call wrote.  ``stop_after`` ends the call after that many
+    generations have been evaluated (for tests of interruption; the run folder is left
+    exactly as a kill would leave it).
     """
     rf = RunFolder(folder)
     if written is not None:
         rf.written = written
-    if resume:
-        doc = rf.read_config()
-        config = EvolutionConfig.from_dict(doc, rf.file("config.json"))
-    elif config is None:
-        raise ConfigError("run_evolution needs a configuration or resume=True")
-    cfg = config.machine_config
-    if not resume:
-        doc = config.to_dict()
+    config, doc = _configuration(rf, config, resume)
     digest = config_digest(doc)              # on resume: of config.json as written (any version)
-    shape = (config.ga.population, cfg.n_cells)
-    check_device(device)                     # refuse an unknown device or lane count before any work
-    if lanes is not None:
-        Design(cfg, lanes)
-    if resume:
-        if rf.has_checkpoint():
-            generation, population = rf.load_checkpoint(digest, shape)
-            try:
-                population = validate_segments(population, cfg, batched=True)
-            except ChromosomeError as e:
-                raise ChromosomeError(f"{rf.file('checkpoint.npz')}: {e}") from None
-        else:                                # killed before its first checkpoint
-            generation, population = 0, initial_population(cfg, config.ga, config.seed)
-        if generation > config.generations:
-            raise RunFolderError(f"{rf.file('checkpoint.npz')} is at generation {generation}, "
-                                 f"after the run's last ({config.generations})")
-        kept = rf.check_stats(generation)["stats.jsonl"]
-        champions = [r["generation"] for r in kept if "champion_index" in r]
-        for path in [rf.best_path(g) for g in range(generation)] + [rf.champion_path(g) for g in champions]:
-            chrom = Chromosome.load(path)    # every file finish() may read
-            try:
-                chrom.check_config(cfg)
-            except ChromosomeError as e:
-                raise ChromosomeError(f"{path}: {e}") from None
-    else:
-        rf.check_new()
-        population = initial_population(cfg, config.ga, config.seed)
-
-    G, P = config.generations, config.ga.population
+    device = DeviceSpec.parse(device)
+    design = device.design(config.machine_config)    # refuses lanes the box cannot take
+    generation, population = _starting_point(rf, config, digest, resume)
     if not dask:                             # (on Dask the devices are the workers')
-        probe_device(device, Design.of(cfg, lanes))     # a port must open and hold this machine
+        probe_device(device, design)         # a port must open and hold this machine
     evaluator = make_evaluator(workers, dask, dask_timeout)     # a Dask scheduler must answer first
     bar = None
     try:
-        if resume:
-            rf.make_generation_folders()
-            rf.remove_temporaries()
-            rf.truncate_stats(generation)
-            if not rf.has_checkpoint():
-                rf.save_checkpoint(0, population, digest)
-        else:
-            rf.create(doc)
-            generation = 0
-            rf.save_checkpoint(0, population, digest)
+        _open_folder(rf, doc, digest, generation, population, resume)
+        G, P = config.generations, config.ga.population
         bar = Progress(G * P, "evolve", enabled=progress)
         bar.done = generation * P
         evaluated = 0
         while generation < G:
             if stop_after is not None and evaluated >= stop_after:
                 return rf.read_stats()
-            t0 = time.monotonic()
-            base = generation * P
-            res = evaluate_population(config, population, generation, evaluator, device,
-                                      on_chunk=lambda n: bar.update(base + n, f"gen {generation}"),
-                                      lanes=lanes)
-            row = _stats_row(generation, res)
-            b = row["best_index"]
-            if is_check_generation(generation, G):
-                bar.update(base + P, f"gen {generation}: choosing its champion")
-                champ = choose_champion(config, population, res["fitness"], generation, evaluator,
-                                        device, lanes)
-                c = champ.index
-                bar.update(base + P, f"gen {generation}: sensing check")
-                sighted, blind = sensing_check(config, population[c], generation, c, device, lanes)
-                row.update(champion_index=c, champion_fitness=champ.fitness,
-                           champion_validation=champ.validation,
-                           champion_validation_laps=champ.validation_laps,
-                           champion_laps_sighted=sighted, champion_laps_blind=blind)
-                Chromosome(population[c], cfg.size, cfg.preset.name).save(
-                    rf.champion_path(generation),
-                    info={"generation": generation, "index": c, "fitness": champ.fitness,
-                          "validation": champ.validation})
-                rf.note_written(rf.champion_rel(generation))
-            Chromosome(population[b], cfg.size, cfg.preset.name).save(
-                rf.best_path(generation), info={"generation": generation, "index": b,
-                                                "fitness": row["best"], "lap": bool(res["lap"][b])})
-            rf.note_written(rf.best_rel(generation))
-            secs = time.monotonic() - t0
-            rf.append_stats(row, {"generation": generation, "seconds": round(secs, 3),
-                                  "robot_samples": int(res["samples"].sum())})
-            population = next_generation(cfg, config.ga, population, res["fitness"], config.seed, generation)
+            population = _generation(rf, config, population, generation, evaluator, device, bar,
+                                     digest)
             generation += 1
-            rf.save_checkpoint(generation, population, digest)
             evaluated += 1
-            sensing = (f" | champion {row['champion_index']} (validation {row['champion_validation']:.3f}) "
-                       f"laps fresh trials {row['champion_laps_sighted']:.0%} sighted, "
-                       f"{row['champion_laps_blind']:.0%} blind" if "champion_index" in row else "")
-            bar.line(f"gen {row['generation']:3d}: best {row['best']:.3f} mean {row['mean']:.3f} "
-                     f"worst {row['worst']:.3f} laps {row['laps']:3d} neurons {row['neurons_mean']:.1f} "
-                     f"({secs:.1f}s){sensing}")
     finally:
         evaluator.close()
         if bar is not None:
             bar.close()
-    finish(rf, config, device, lanes)
+    finish(rf, config, device)
     return rf.read_stats()
+
+
+def _configuration(rf, config, resume):
+    """``(config, its JSON form)``: the one given, or on resume the run's own."""
+    if resume:
+        doc = rf.read_config()
+        return EvolutionConfig.from_dict(doc, rf.file("config.json")), doc
+    if config is None:
+        raise ConfigError("run_evolution needs a configuration or resume=True")
+    return config, config.to_dict()
+
+
+def _starting_point(rf, config, digest, resume):
+    """``(generation, population)`` the run continues from: generation 0 of a new run, or
+    the checkpoint of a resumed one, after every file of that run was checked."""
+    cfg = config.machine_config
+    if not resume:
+        rf.check_new()
+        return 0, initial_population(cfg, config.ga, config.seed)
+    if rf.has_checkpoint():
+        generation, population = rf.load_checkpoint(digest, (config.ga.population, cfg.n_cells))
+        try:
+            population = validate_segments(population, cfg, batched=True)
+        except ChromosomeError as e:
+            raise ChromosomeError(f"{rf.file('checkpoint.npz')}: {e}") from None
+    else:                                    # killed before its first checkpoint
+        generation, population = 0, initial_population(cfg, config.ga, config.seed)
+    if generation > config.generations:
+        raise RunFolderError(f"{rf.file('checkpoint.npz')} is at generation {generation}, "
+                             f"after the run's last ({config.generations})")
+    kept = rf.check_stats(generation)["stats.jsonl"]
+    champions = [r["generation"] for r in kept if "champion_index" in r]
+    for path in [rf.best_path(g) for g in range(generation)] + [rf.champion_path(g) for g in champions]:
+        chrom = Chromosome.load(path)        # every file finish() may read
+        try:
+            chrom.check_config(cfg)
+        except ChromosomeError as e:
+            raise ChromosomeError(f"{path}: {e}") from None
+    return generation, population
+
+
+def _open_folder(rf, doc, digest, generation, population, resume):
+    """The first writes: a new run's folder, configuration and checkpoint; or a resumed
+    run's folders made whole and its statistics cut back to its checkpoint."""
+    if resume:
+        rf.make_generation_folders()
+        rf.remove_temporaries()
+        rf.truncate_stats(generation)
+        if not rf.has_checkpoint():
+            rf.save_checkpoint(0, population, digest)
+    else:
+        rf.create(doc)
+        rf.save_checkpoint(0, population, digest)
+
+
+def _generation(rf, config, population, generation, evaluator, device, bar, digest):
+    """One generation: evaluated, its champion chosen and checked at a check generation,
+    its files written; returns the next generation's population (checkpointed)."""
+    cfg = config.machine_config
+    G, P = config.generations, config.ga.population
+    t0 = time.monotonic()
+    base = generation * P
+    res = evaluate_population(config, population, generation, evaluator, device,
+                              on_chunk=lambda n: bar.update(base + n, f"gen {generation}"))
+    row = _stats_row(generation, res)
+    b = row["best_index"]
+    if is_check_generation(generation, G):
+        bar.update(base + P, f"gen {generation}: choosing its champion")
+        champ = choose_champion(config, population, res["fitness"], generation, evaluator, device)
+        c = champ.index
+        bar.update(base + P, f"gen {generation}: sensing check")
+        sighted, blind = sensing_check(config, population[c], generation, c, device)
+        row.update(champion_index=c, champion_fitness=champ.fitness,
+                   champion_validation=champ.validation,
+                   champion_validation_laps=champ.validation_laps,
+                   champion_laps_sighted=sighted, champion_laps_blind=blind)
+        Chromosome(population[c], cfg.size, cfg.preset.name).save(
+            rf.champion_path(generation),
+            info={"generation": generation, "index": c, "fitness": champ.fitness,
+                  "validation": champ.validation})
+        rf.note_written(rf.champion_rel(generation))
+    Chromosome(population[b], cfg.size, cfg.preset.name).save(
+        rf.best_path(generation), info={"generation": generation, "index": b,
+                                        "fitness": row["best"], "lap": bool(res["lap"][b])})
+    rf.note_written(rf.best_rel(generation))
+    secs = time.monotonic() - t0
+    rf.append_stats(row, {"generation": generation, "seconds": round(secs, 3),
+                          "robot_samples": int(res["samples"].sum())})
+    population = next_generation(cfg, config.ga, population, res["fitness"], config.seed, generation)
+    rf.save_checkpoint(generation + 1, population, digest)
+    bar.line(_progress_line(row, secs))
+    return population
+
+
+def _progress_line(row, secs):
+    """A generation's line on the progress display (each lap rate with its trial count)."""
+    sensing = (f" | champion {row['champion_index']} (validation {row['champion_validation']:.3f} "
+               f"over {VALIDATION_TRIALS} trials) laps {SENSING_TRIALS} fresh trials: "
+               f"{row['champion_laps_sighted']:.0%} sighted, {row['champion_laps_blind']:.0%} blind"
+               if "champion_index" in row else "")
+    return (f"gen {row['generation']:3d}: best {row['best']:.3f} mean {row['mean']:.3f} "
+            f"worst {row['worst']:.3f} laps {row['laps']:3d} neurons {row['neurons_mean']:.1f} "
+            f"({secs:.1f}s){sensing}")
 
 
 def best_overall(rf: RunFolder, rows=None):
@@ -432,7 +458,7 @@ def run_result(rf: RunFolder, rows=None):
                   "validation": row["champion_validation"]}, chrom
 
 
-def finish(rf: RunFolder, config: EvolutionConfig, device="engine", lanes=None):
+def finish(rf: RunFolder, config: EvolutionConfig, device=DeviceSpec()):
     """The end-of-run files: fitness.png, and best.json and the replay of the run's champion."""
     from host.plots.figures import plot_fitness
     from host.robot.record import FILES, replay
@@ -443,5 +469,5 @@ def finish(rf: RunFolder, config: EvolutionConfig, device="engine", lanes=None):
     chrom.save(rf.file("best.json"), info=info)
     rf.note_written("best.json")
     replay(chrom.segments, config.world, config.seed, config.episode, rf.path,
-           backend=get_backend(device, lanes), generation=g, index=k)
+           backend=get_backend(device), generation=g, index=k)
     rf.note_written(*FILES)

@@ -58,12 +58,49 @@ def _ints(n, lo, hi):
     return check
 
 
+def _sensors(v, name, obj):
+    sensors = _ints(None, 0, N_SENSORS - 1)(v, name, obj)
+    if not sensors:
+        raise ConfigError(f"{name} must list at least one sensor")
+    if len(set(sensors)) != len(sensors):
+        raise ConfigError(f"{name} lists a sensor twice")
+    return sensors
+
+
 def _faces(v, name, obj):
     faces = tuple(v)
+    if len(faces) != len(obj.sensors):
+        raise ConfigError(f"{name} must name one face per sensor ({len(obj.sensors)}), "
+                          f"not {len(faces)}")
     for f in faces:
         if f not in FACES:
             raise ConfigError(f"{name}: unknown face {f!r} (one of {', '.join(FACES)})")
+    if len(set(faces)) != len(faces):
+        raise ConfigError(f"{name} uses a face twice")
     return faces
+
+
+def _region_sizes(v, name, obj):
+    """Three strictly growing square sides; the largest must fit every face it drives."""
+    rs = _ints(3, 1, 1 << 20)(v, name, obj)
+    if not rs[0] < rs[1] < rs[2]:
+        raise ConfigError(f"{name} must grow strictly, not {list(rs)}")
+    X, Y, Z = obj.size
+    for f in obj.faces:
+        w = Y if FACES[f][0] == "x" else X
+        if rs[2] > min(w, Z):
+            raise ConfigError(
+                f"size {X}x{Y}x{Z} is too small for the controller interface: its {f} face is "
+                f"{w}x{Z} cells, the largest input square (region_sizes {list(rs)}) needs "
+                f"{rs[2]}x{rs[2]}")
+    return rs
+
+
+def _thresholds(v, name, obj):
+    th = _ints(2, 1, 32)(v, name, obj)
+    if not th[0] <= th[1]:
+        raise ConfigError(f"{name} must not decrease, not {list(th)}")
+    return th
 
 
 @dataclass(frozen=True)
@@ -76,14 +113,14 @@ class InterfaceParams(Params):
     size: tuple = param((8, 8, 8), "CoDi box XxYxZ", _size, default_text="8x8x8")
     preset: str = param("cho-song", "CoDi preset", _preset)
     sensors: tuple = param((0, 2, 3, 5), "the IR sensors used, in input order",
-                           _ints(None, 0, N_SENSORS - 1), option=False)
+                           _sensors, option=False)
     faces: tuple = param(("west", "north", "south", "east"), "the side face each sensor drives",
                          _faces, option=False)
     region_sizes: tuple = param((2, 4, 6), "sides of the three nested input squares",
-                                _ints(3, 1, 1 << 20), option=False)
+                                _region_sizes, option=False)
     thresholds: tuple = param((10, 20), "a scaled sensor value below the first drives the "
                               "smallest square, up to the second the middle one, above it the "
-                              "largest", _ints(2, 1, 32), option=False)
+                              "largest", _thresholds, option=False)
     drive: int = param(1, "drive value of each driven input cell", integer(1, 127), option=False)
     #: 4: with 2, 41 % of random modules have no neuron in a wheel's square at cho-song's 0.2
     #: (docs/robot.md)
@@ -98,30 +135,6 @@ class InterfaceParams(Params):
     neuron_activity: NeuronActivity = param(
         NeuronActivity.INPUT, "what an output neuron gives its wheel: input (its signed input: "
         "-5, 0 or +5) or fired (+1 a firing: 0 or +5)", choice(NeuronActivity))
-
-    def _check(self):
-        X, Y, Z = self.size
-        sensors, faces, rs, th = self.sensors, self.faces, self.region_sizes, self.thresholds
-        if not sensors:
-            raise ConfigError("interface parameter sensors must list at least one sensor")
-        if len(set(sensors)) != len(sensors):
-            raise ConfigError("interface parameter sensors lists a sensor twice")
-        if len(faces) != len(sensors):
-            raise ConfigError(f"interface parameter faces must name one face per sensor "
-                              f"({len(sensors)}), not {len(faces)}")
-        if len(set(faces)) != len(faces):
-            raise ConfigError("interface parameter faces uses a face twice")
-        if not rs[0] < rs[1] < rs[2]:
-            raise ConfigError(f"interface parameter region_sizes must grow strictly, not {list(rs)}")
-        for f in faces:
-            w = Y if FACES[f][0] == "x" else X
-            if rs[2] > min(w, Z):
-                raise ConfigError(
-                    f"size {X}x{Y}x{Z} is too small for the controller interface: its {f} face is "
-                    f"{w}x{Z} cells, the largest input square (region_sizes {list(rs)}) needs "
-                    f"{rs[2]}x{rs[2]}")
-        if not th[0] <= th[1]:
-            raise ConfigError(f"interface parameter thresholds must not decrease, not {list(th)}")
 
 
 def _square(n, s):

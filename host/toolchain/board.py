@@ -25,7 +25,9 @@ from machine import Design
 from machine.errors import ConfigError
 from machine.files import write_json
 
-from .synth import SynthError, check_fit, find_part, find_tool, keep_files, parse_nextpnr_report
+from .parts import check_fit, find_part
+from .reports import parse_nextpnr_report
+from .tools import SynthError, find_tool, keep_files
 
 __all__ = ["BOARDS", "Board", "BoardReport", "build_board", "find_board"]
 

@@ -148,21 +148,21 @@ def test_demo_refuses_cleanly(tmp_path, capsys, argv, words, monkeypatch):
 
 
 def test_synth_refuses_an_empty_lane_before_any_synthesis(monkeypatch, capsys):
-    from host.toolchain import synth
+    from host.toolchain import synth, tools
 
     def boom(*a, **k):
         raise AssertionError("synthesis started")
     monkeypatch.setattr(synth, "synthesize", boom)
-    monkeypatch.setattr(synth, "find_tool", boom)
+    monkeypatch.setattr(tools, "find_tool", boom)
     for lanes in ("1,,2", ",", "2,"):
         one_line(*run(capsys, "synth", "--size", "4x4x4", "--lanes", lanes)[::2], "--lanes", repr(lanes))
 
 
 def test_synth_refuses_an_unwritable_json_before_any_synthesis(monkeypatch, tmp_path, capsys):
-    from host.toolchain import synth
+    from host.toolchain import synth, tools
     monkeypatch.setattr(synth, "synthesize", lambda *a, **k: pytest.fail("synthesis started"))
-    monkeypatch.setattr(synth, "find_tool", lambda name: name)
-    monkeypatch.setattr(synth, "tool_versions", lambda target: {"yosys": "Y", "nextpnr": "N"})
+    monkeypatch.setattr(tools, "find_tool", lambda name: name)
+    monkeypatch.setattr(tools, "tool_versions", lambda target: {"yosys": "Y", "nextpnr": "N"})
     one_line(*run(capsys, "synth", "--size", "4x4x4", "--json", str(tmp_path / "no" / "s.json"))[::2],
              "--json", "does not exist")
 
@@ -246,20 +246,20 @@ def test_exports_are_written_atomically(tmp_path, capsys):
 
 
 def test_synth_json_is_written_atomically(tmp_path, monkeypatch, capsys):
-    from host.toolchain import synth
-    from machine import Design
+    from host.toolchain import reports, synth, tools
 
-    def fake(cfg, lanes, *a, **k):
-        return synth.SynthReport(
+    def fake(design, *a, **k):
+        cfg, lanes = design.config, design.lanes
+        return reports.SynthReport(
             target="ice40", part="iCE40 HX8K", package="ct256", size="4x4x4", preset="cho-song",
             lanes=lanes, cells=cfg.n_cells, luts=100, ffs=100, brams=1, carries=1, lutram=0,
             logic_used=200, logic_available=7680, bram_available=32, utilisation={},
             fmax_mhz=50.0, freq_mhz=100.0, seed=1, clock="clk", critical_path=None,
-            pass_period=Design(cfg, lanes).timing.pass_period,
+            pass_period=design.timing.pass_period,
             yosys_flow="synth_ice40 -top cbm_machine", yosys_s=1.0, nextpnr_s=2.0)
     monkeypatch.setattr(synth, "synthesize", fake)
-    monkeypatch.setattr(synth, "find_tool", lambda name: name)
-    monkeypatch.setattr(synth, "tool_versions", lambda target: {"yosys": "Y", "nextpnr": "N"})
+    monkeypatch.setattr(tools, "find_tool", lambda name: name)
+    monkeypatch.setattr(tools, "tool_versions", lambda target: {"yosys": "Y", "nextpnr": "N"})
     made, n = _points_per_file(tmp_path, lambda: cbm(["synth", "--size", "4x4x4", "--json",
                                                       str(tmp_path / "s.json")]))
     assert made == ["s.json"] and n >= 2 and n % 2 == 0

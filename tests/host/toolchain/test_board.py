@@ -132,7 +132,7 @@ def test_a_board_build_writes_every_file_atomically_and_build_json_last(tmp_path
 
 
 def test_a_failed_board_build_keeps_its_logs_whole_and_writes_no_build_json(tmp_path, stand_in):
-    from host.toolchain.synth import SynthError
+    from host.toolchain.tools import SynthError
     out = tmp_path / "b"
     with pytest.raises(SynthError, match="the iCEBreaker \\(iCE40UP5K\\) build failed"):
         stand_in(out, fail=True)
