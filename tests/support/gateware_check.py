@@ -173,7 +173,7 @@ def _peek_geno(ctx, mach):
 
 
 #: cho-song's neuron seed probability before docs/results.md measured 0.2 for the robot
-#: experiment: the gateware tests (and bench/mutations.py's check that they catch planted
+#: experiment: the gateware tests (and bench/verify/mutations.py's check that they catch planted
 #: bugs) were validated on modules drawn with it, so a preset carrying cho-song's default
 #: draws with this value here and the tests keep their workload
 VALIDATED_SEED_PROBABILITY = EARLIER_SEED_PROBABILITY["cho-song"]

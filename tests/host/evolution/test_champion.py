@@ -51,7 +51,7 @@ def test_check_generations(generations, checks):
 
 def test_validation_and_fresh_trials_are_disjoint_from_the_evolutions():
     """The evolution's trials are 0 .. trials - 1 (at most 1000), the validation trials next,
-    then the sensing check's and bench/reproduce's fresh ones."""
+    then the sensing check's and bench/studies/reproduce's fresh ones."""
     TrialParams(trials=1000)
     with pytest.raises(ConfigError, match="trials"):
         TrialParams(trials=1001)

@@ -17,34 +17,31 @@ first-run compile with an empty cache, measured in a fresh process).  Before tim
 engine is checked bit-identical to the golden model on each benchmarked workload (growth
 result, channel sums and phenotype after the burst).  The last line printed is a JSON object.
 
-    python bench/emulator.py [--quick] [--pin CPU]
+    python bench/speed/engine_speed.py [--quick] [--pin CPU]
 """
 
-import argparse
 import json
 import os
-import statistics
-import subprocess
 import sys
 import tempfile
-import time
 
-# the repository first: this script's own name would otherwise shadow the ``emulator`` package
-ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
-import numpy as np
+import numpy as np  # noqa: E402
 
 # --- golden-model names (kept in one block) ---------------------------------------------
-import emulator
-from machine import MachineConfig, random_chromosomes
-from machine.presets import EARLIER_SEED_PROBABILITY
+import emulator  # noqa: E402
+from machine import MachineConfig, random_chromosomes  # noqa: E402
+from machine.presets import EARLIER_SEED_PROBABILITY  # noqa: E402
 # ------------------------------------------------------------------------------------------
 
-import engine
+import engine  # noqa: E402
 
 WORKLOADS = (("batch", "cho-song", "8x8x8", 100), ("24", "codi-1bit", "24x24x24", 1),
              ("16", "codi-1bit", "16x16x16", 1))
+#: a timing sample lasts at least this long (short calls are timed in groups)
+MIN_SAMPLE_S = 0.005
 
 _COLD = r"""
 import json, sys, time
@@ -64,34 +61,11 @@ print(json.dumps(out))
 """
 
 
-def _median_time(fn, repeats, min_sample_s=0.005):
-    """Median seconds per call over ``repeats`` samples; a sample runs ``fn`` as many times
-    as it takes to last about ``min_sample_s`` (short calls are timed in groups)."""
-    t = time.perf_counter()
-    fn()
-    inner = max(1, int(min_sample_s / max(time.perf_counter() - t, 1e-7)))
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        for _ in range(inner):
-            fn()
-        times.append((time.perf_counter() - t) / inner)
-    return statistics.median(times)
-
-
 def jit_times(cache_dir=None):
     """First call of each preset's kernels in a fresh process (cho-song first, then
     codi-1bit, which shares the signaling kernel): seconds, and the process's import time."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
-    env.pop("NUMBA_DISABLE_JIT", None)
-    if cache_dir is not None:
-        env["NUMBA_CACHE_DIR"] = cache_dir
-    p = subprocess.run([sys.executable, "-c", _COLD, "cho-song", "codi-1bit"], env=env,
-                       capture_output=True, text=True, timeout=600)
-    if p.returncode:
-        raise RuntimeError(p.stderr)
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    out = benchlib.run_python(_COLD, "cho-song", "codi-1bit", numba_cache_dir=cache_dir)
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def _check_identical(cfg, segs, drives, steps):
@@ -127,18 +101,19 @@ def bench(preset, size, batch, steps, repeats, golden=True, seed=0):
            "nonblank_fraction": float((res.phenotype.type != 0).mean()), "channel_activity": activity}
     models = [("engine", engine)] + ([("golden", emulator)] if golden else [])
     for name, model in models:
-        t_grow = _median_time(lambda: model.grow(cfg, segs), repeats)
+        t_grow = benchlib.median_time(lambda: model.grow(cfg, segs), repeats, MIN_SAMPLE_S)
         st = model.SignalState(cfg, res.phenotype, segs)
         st.burst(drives, 1)
-        t_sig = _median_time(lambda: st.burst(drives, steps), repeats)
-        t_setup = _median_time(lambda: model.SignalState(cfg, res.phenotype, segs), max(3, repeats // 4))
+        t_sig = benchlib.median_time(lambda: st.burst(drives, steps), repeats, MIN_SAMPLE_S)
+        t_setup = benchlib.median_time(lambda: model.SignalState(cfg, res.phenotype, segs),
+                                       max(3, repeats // 4), MIN_SAMPLE_S)
         out[name] = {"growth_s": t_grow, "growth_cups": growth_work / t_grow,
                      "signal_s": t_sig, "signal_cups": signal_work / t_sig, "signal_setup_s": t_setup}
     return out
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = benchlib.parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (about a minute)")
     ap.add_argument("--pin", type=int, default=None, metavar="CPU", help="run on this CPU only")
     args = ap.parse_args(argv)
@@ -193,7 +168,7 @@ def main(argv=None):
     out["identical_to_golden"] = True
     out["repeats"] = repeats
     out["signal_steps"] = {key: results[key]["steps"] for key in results}
-    print(json.dumps(out))
+    benchlib.print_result(out)
     return 0
 
 

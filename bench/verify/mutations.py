@@ -1,20 +1,18 @@
 """Mutation check of the gateware tests: plant typical gateware bugs one at a time and see
 whether the default hdl tests catch each.
 
-    python bench/mutations.py                  # every mutant against tests/hdl (default run)
-    python bench/mutations.py --list           # the mutants
-    python bench/mutations.py --only 3,7       # some of them
+    python bench/verify/mutations.py                  # every mutant against tests/hdl (default run)
+    python bench/verify/mutations.py --list           # the mutants
+    python bench/verify/mutations.py --only 3,7       # some of them
 
 The working tree's tracked and untracked (not ignored) files are copied into a temporary
 folder once; each mutant edits one file there (a fixed text replaced, which must be found
 exactly once), runs ``python -m pytest -x -q tests/hdl`` (the default selection, without
 ``-m slow``) in that copy, and restores the file.  A mutant is *caught* when the tests fail.
 The working tree itself is never touched, so this can run beside other work.  The last line
-is a JSON object: ``{"mutants": n, "caught": k, "missed": [names]}``.
+is a JSON object: ``{"mutants": n, "caught": k, "missed": [names]}`` (and ``"machine"``).
 """
 
-import argparse
-import json
 import os
 import shutil
 import subprocess
@@ -22,7 +20,10 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bench import benchlib  # noqa: E402  (the repository first on sys.path)
+
+ROOT = benchlib.ROOT
 
 #: (name, file, text, replacement, what the bug is)
 MUTANTS = [
@@ -107,7 +108,7 @@ def run(selected, tests, timeout):
                 continue
             with open(full, "w") as f:
                 f.write(original.replace(old, new))
-            t0 = time.monotonic()
+            t0 = time.perf_counter()
             try:
                 r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p",
                                     "no:cacheprovider", *tests], cwd=tmp, env=env,
@@ -121,7 +122,7 @@ def run(selected, tests, timeout):
             finally:
                 with open(full, "w") as f:
                     f.write(original)
-            dt = time.monotonic() - t0
+            dt = time.perf_counter() - t0
             results.append((n, name, "caught" if caught else "MISSED", dt, by))
             print(f"{n:>2} {name:<24} {'caught' if caught else 'MISSED':<7} {dt:6.0f} s  {what}"
                   + (f"  [{by}]" if by else ""))
@@ -132,7 +133,7 @@ def run(selected, tests, timeout):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = benchlib.parser(__doc__)
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     ap.add_argument("--only", default=None, help="comma-separated mutant numbers")
     ap.add_argument("--tests", default="tests/hdl", help="pytest arguments (default tests/hdl)")
@@ -151,7 +152,7 @@ def main(argv=None):
     caught = [r for r in results if r[2] == "caught"]
     missed = [r[1] for r in results if r[2] != "caught"]
     print(f"caught {len(caught)} of {len(results)}" + (f"; missed: {', '.join(missed)}" if missed else ""))
-    print(json.dumps({"mutants": len(results), "caught": len(caught), "missed": missed}))
+    benchlib.print_result({"mutants": len(results), "caught": len(caught), "missed": missed})
     return 0 if not missed else 1
 
 

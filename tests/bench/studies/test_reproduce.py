@@ -1,4 +1,4 @@
-"""bench/reproduce.py: seeds parsed, bad input refused before anything runs, and the
+"""bench/studies/reproduce.py: seeds parsed, bad input refused before anything runs, and the
 summary of a real (tiny) run read back from its run folder."""
 
 import importlib.util
@@ -7,9 +7,11 @@ import os
 
 import pytest
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+from repo_paths import REPO
+
+# loaded from its file, as ``python bench/studies/reproduce.py`` runs it (bench/ is not installed)
 _spec = importlib.util.spec_from_file_location(
-    "bench_reproduce", os.path.join(HERE, "..", "..", "bench", "reproduce.py"))
+    "bench_studies_reproduce", REPO / "bench" / "studies" / "reproduce.py")
 reproduce = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(reproduce)
 

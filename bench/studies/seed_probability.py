@@ -11,18 +11,15 @@ docs/results.md).  The last line printed is a JSON object.
 ``--output-size`` and ``--burst-steps`` change the controller interface's output squares
 and burst length (docs/results.md, "The output squares").
 
-    python bench/seed_probability.py [--population 100] [--p 0.05 0.2 0.35 0.5 0.7] [--output-size 4] [--burst-steps 16]
+    python bench/studies/seed_probability.py [--population 100] [--p 0.05 0.2 0.35 0.5 0.7] [--output-size 4] [--burst-steps 16]
 """
 
-import argparse
 import dataclasses
-import json
 import os
 import sys
-import time
 
-# the repository first: bench/emulator.py would otherwise shadow the ``emulator`` package
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
 import numpy as np  # noqa: E402
 
@@ -48,7 +45,7 @@ def measure(cfg, p, population, seed):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = benchlib.parser(__doc__)
     ap.add_argument("--population", type=int, default=100)
     ap.add_argument("--seed", type=int, default=1234, help="seed of the random chromosomes")
     ap.add_argument("--p", type=float, nargs="+", default=[0.05, 0.2, 0.35, 0.5, 0.7],
@@ -73,15 +70,14 @@ def main(argv=None):
     print("| p | neurons | mean fitness | best | mean of the 10 best | below 0.01 | differs blinded |")
     print("|---|---|---|---|---|---|---|")
     for p in args.p:
-        t = time.perf_counter()
-        r = measure(cfg, p, args.population, args.seed)
-        r["seconds"] = round(time.perf_counter() - t, 1)
+        seconds, r = benchlib.timed(measure, cfg, p, args.population, args.seed)
+        r["seconds"] = round(seconds, 1)
         rows.append(r)
         print(f"| {p} | {r['neurons_mean']} | {r['fitness_mean']:.4f} | {r['fitness_best']:.3f} | "
               f"{r['fitness_top10_mean']:.3f} | {r['below_0_01']:.0%} | {r['differs_blind']:.0%} |",
               flush=True)
-    print(json.dumps({"population": args.population, "seed": args.seed, "output_size": args.output_size,
-                      "burst_steps": args.burst_steps, "rows": rows}))
+    benchlib.print_result({"population": args.population, "seed": args.seed,
+                           "output_size": args.output_size, "burst_steps": args.burst_steps, "rows": rows})
     return 0
 
 

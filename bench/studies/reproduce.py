@@ -16,18 +16,16 @@ generations, their champions included when G is a multiple of 5, are exactly tho
 run of G generations with the same seed, so one sweep of 50 generations gives the
 30-generation table too.  Prints one markdown row per run; the last line is a JSON object.
 
-    python bench/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [--at G] [-- EVOLVE OPTIONS]
+    python bench/studies/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [--at G] [-- EVOLVE OPTIONS]
 """
 
 import argparse
-import json
 import os
 import statistics
 import sys
-import time
 
-# the repository first: bench/emulator.py would otherwise shadow the ``emulator`` package
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
 from host.commands.cli import main as cbm  # noqa: E402
 from host.evolution.experiment import SENSING_EVERY, EvolutionConfig, run_result, sensing_check  # noqa: E402
@@ -112,7 +110,7 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     extra = argv[argv.index("--") + 1:] if "--" in argv else []
     ours = argv[:argv.index("--")] if "--" in argv else argv
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = benchlib.parser(__doc__)
     ap.add_argument("--seeds", default="0-9", help="seeds to run: 0-9, 3 or 0,2,5-7 (default 0-9)")
     ap.add_argument("--out", default=os.path.join("runs", "reproduce"),
                     help="folder of the run folders seed-S (default runs/reproduce)")
@@ -148,13 +146,12 @@ def main(argv=None):
             continue
         print(f"seed {s}: cbm evolve --seed {s} --out {folders[s]} --workers {args.workers} "
               f"{' '.join(extra)}", flush=True)
-        t = time.perf_counter()
-        rc = cbm(["evolve", "--seed", str(s), "--out", folders[s], "--workers", str(args.workers),
-                  "--no-progress", *extra])
+        seconds, rc = benchlib.timed(cbm, ["evolve", "--seed", str(s), "--out", folders[s],
+                                           "--workers", str(args.workers), "--no-progress", *extra])
         if rc:
             print(f"reproduce: error: cbm evolve for seed {s} exited with status {rc}", file=sys.stderr)
             return rc
-        wall[s] = round(time.perf_counter() - t, 1)
+        wall[s] = round(seconds, 1)
     runs = []
     print("| seed | first lap | best ≥ 1 to the end | best fitness, last generation | lapping all "
           "trials, last generation | wall time (s) | champion (generation) | fresh laps sighted | blind | "
@@ -173,11 +170,11 @@ def main(argv=None):
     meet = sum(r["sighted"] >= SIGHTED_TARGET and r["blind"] <= BLIND_TARGET for r in runs)
     firsts = [r["first_lap"] if r["first_lap"] is not None else float("inf") for r in runs]
     median_first = statistics.median_low(firsts)
-    print(json.dumps({"seeds": seeds, "extra": extra, "at": args.at, "fresh_trials": args.fresh,
-                      "runs_meeting_target": meet, "runs": len(runs),
-                      "median_first_lap": None if median_first == float("inf") else median_first,
-                      "targets_met": meet >= RUNS_TARGET * len(runs) and median_first <= FIRST_LAP_TARGET,
-                      "per_run": runs}))
+    benchlib.print_result({"seeds": seeds, "extra": extra, "at": args.at, "fresh_trials": args.fresh,
+                           "runs_meeting_target": meet, "runs": len(runs),
+                           "median_first_lap": None if median_first == float("inf") else median_first,
+                           "targets_met": meet >= RUNS_TARGET * len(runs) and median_first <= FIRST_LAP_TARGET,
+                           "per_run": runs})
     return 0
 
 

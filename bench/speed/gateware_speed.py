@@ -1,7 +1,7 @@
 """Simulation speed of the gateware: Amaranth's simulator against Verilator, same machine.
 
-    python bench/gateware.py --quick      # 8x8x8 with 1 and 4 lanes, under a minute
-    python bench/gateware.py              # also 2 and 8 lanes, more repeats
+    python bench/speed/gateware_speed.py --quick      # 8x8x8 with 1 and 4 lanes, under a minute
+    python bench/speed/gateware_speed.py              # also 2 and 8 lanes, more repeats
 
 For each configuration one machine is simulated: a random chromosome is loaded and grown
 (timed once), then bursts of signaling steps are timed, each burst a separate measurement;
@@ -15,23 +15,19 @@ rates, measured in this process.  "Cell updates" counts simulated cell updates
 ``pysim_cycles_per_s`` is the 8x8x8, 1-lane signaling figure.
 """
 
-import argparse
-import json
 import os
-import platform
 import statistics
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
 import numpy as np  # noqa: E402
 
-from machine import random_chromosomes  # noqa: E402
-from hdl.machine import Machine
-from machine import machine_config  # noqa: E402
+from machine import Design, machine_config, random_chromosomes  # noqa: E402
+from hdl.machine import Machine  # noqa: E402
 from host.device.sim_driver import simulate  # noqa: E402
-from machine import Design
 
 
 def bench(size, lanes, preset, repeats, steps):
@@ -92,7 +88,7 @@ def bench_verilator(cfg, lanes, segs, repeats, steps):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = benchlib.parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="8x8x8 with 1 and 4 lanes only (under a minute)")
     ap.add_argument("--preset", default="cho-song")
     args = ap.parse_args(argv)
@@ -116,7 +112,7 @@ def main(argv=None):
     summary = {
         "bench": "gateware",
         "simulators": "amaranth pysim, verilator",
-        "python": platform.python_version(),
+        "python": benchlib.machine_info()["python"],
         "quick": args.quick,
         "pysim_cycles_per_s": by_lanes[1]["signal_cycles_per_s"],
         "pysim_cell_updates_per_s": by_lanes[1]["cell_updates_per_s"],
@@ -129,7 +125,7 @@ def main(argv=None):
         "wall_s": round(time.perf_counter() - t0, 1),
         "configs": results,
     }
-    print(json.dumps(summary))
+    benchlib.print_result(summary)
     return 0
 
 

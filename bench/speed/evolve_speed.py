@@ -17,22 +17,19 @@ the 30-generation time projected from them), and so is the experiment with the s
 had before the sensing evaluation (``earlier_experiment_wall_s``, always 30 generations:
 the ``square`` world, one trial from its start pose, neuron outputs that only fire, 4000
 samples, the real Khepera's 4 mm samples and 53 mm wheel base, every pair crossing, neuron
-seeds with probability 0.05, 2 x 2 output squares; the motor noise is Michel's now).  The last line printed is a JSON object.
+seeds with probability 0.05, 2 x 2 output squares; the motor noise is Michel's now).  The
+last line printed is a JSON object.
 
-    python bench/evolve.py [--quick] [--workers 2]
+    python bench/speed/evolve_speed.py [--quick] [--workers 2]
 """
 
-import argparse
 import dataclasses
-import json
 import os
-import statistics
 import sys
 import tempfile
-import time
 
-# the repository first: bench/emulator.py would otherwise shadow the ``emulator`` package
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
 import numpy as np  # noqa: E402
 
@@ -67,18 +64,13 @@ def _earlier(seed):
 
 def _timed_run(cfg, workers):
     with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        rows = run_evolution(os.path.join(tmp, "run"), cfg, workers=workers, progress=False, device="engine")
-        return time.perf_counter() - t, rows
+        return benchlib.timed(run_evolution, os.path.join(tmp, "run"), cfg, workers=workers,
+                              progress=False, device="engine")
 
 
 def _timed_workload(cfg, pop, device, repeats):
-    times, res = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        res = evaluate_population(cfg, pop, 0, SerialEvaluator(), device)
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), res
+    return benchlib.median_timed(lambda: evaluate_population(cfg, pop, 0, SerialEvaluator(), device),
+                                 repeats)
 
 
 def _compare(cfg, repeats, name):
@@ -100,7 +92,7 @@ def _compare(cfg, repeats, name):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = benchlib.parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="3 repeats and a 3-generation experiment")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
@@ -126,14 +118,15 @@ def main(argv=None):
     print(f"the earlier default experiment (square, 1 trial, 'fired', 4000 samples, 4 mm samples): "
           f"{early.generations} generations, {args.workers} workers, engine: {early_wall:.1f} s "
           f"(best fitness {early_rows[-1]['best']:.3f})")
-    print(json.dumps({"samples_per_s": round(samples / t_engine), "golden_samples_per_s": round(samples / t_golden),
-                      "speedup": round(t_golden / t_engine, 2), "evaluations_per_s": round(P / t_engine, 2),
-                      "default_samples_per_s": round(d_samples / d_engine),
-                      "default_golden_samples_per_s": round(d_samples / d_golden),
-                      "default_speedup": round(d_golden / d_engine, 2),
-                      "experiment_generations": gens, "experiment_wall_s": round(wall, 2),
-                      "experiment_wall_s_30_generations": round(projected, 1),
-                      "earlier_experiment_wall_s": round(early_wall, 2), "workers": args.workers}))
+    benchlib.print_result({
+        "samples_per_s": round(samples / t_engine), "golden_samples_per_s": round(samples / t_golden),
+        "speedup": round(t_golden / t_engine, 2), "evaluations_per_s": round(P / t_engine, 2),
+        "default_samples_per_s": round(d_samples / d_engine),
+        "default_golden_samples_per_s": round(d_samples / d_golden),
+        "default_speedup": round(d_golden / d_engine, 2),
+        "experiment_generations": gens, "experiment_wall_s": round(wall, 2),
+        "experiment_wall_s_30_generations": round(projected, 1),
+        "earlier_experiment_wall_s": round(early_wall, 2), "workers": args.workers})
     return 0
 
 

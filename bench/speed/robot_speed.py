@@ -18,29 +18,28 @@ The first-run JIT time of the robot kernels is measured in a fresh process with 
 numba cache (``jit_compile_s`` wall, ``jit_compile_cpu_s`` CPU: the wall time counts other
 processes on a busy machine), and again once that cache is filled (``jit_cached_s``).
 
-With ``--evaluation`` it also times ``bench/evolve.py``'s fixed workload (a whole evaluation:
-grow, bursts on the default device and the robot loop) with both paths
+With ``--evaluation`` it also times ``bench/speed/evolve_speed.py``'s fixed workload (a whole
+evaluation: grow, bursts on the default device and the robot loop) with both paths
 (``evaluation_samples_per_s``, ``numpy_evaluation_samples_per_s``, ``evaluation_speedup``).
 
 The last line printed is a JSON object with ``robot_steps_per_s`` (compiled; median over
 repeats): one step is one robot sensed, interfaced, moved and scored, without the CoDi module
-(that is ``bench/evolve.py``'s ``samples_per_s``); ``numpy_robot_steps_per_s`` (or
-``pymunk_...``) for the reference and their ratio ``speedup``.
+(that is ``bench/speed/evolve_speed.py``'s ``samples_per_s``); ``numpy_robot_steps_per_s``
+(or ``pymunk_...``) for the reference and their ratio ``speedup``.
+
+    python bench/speed/robot_speed.py [--quick] [--evaluation] [--reference numpy|pymunk]
 """
 
-import argparse
-import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 
-import numpy as np
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
-ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-sys.path.insert(0, ROOT)
+import numpy as np  # noqa: E402
 
 from host.robot.interface import BrainInterface  # noqa: E402
 from host.robot.fitness import ClockwiseProgress  # noqa: E402
@@ -81,21 +80,15 @@ def run_once(world, iface, robots, steps, params, seed):
 def jit_times():
     """First-call (wall, cpu) seconds of the robot kernels in fresh processes: with an empty
     numba cache, then with that cache filled."""
-    out = []
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        env.pop("NUMBA_DISABLE_JIT", None)
-        for _ in range(2):
-            r = subprocess.run([sys.executable, "-c", _JIT_SNIPPET], cwd=ROOT, env=env,
-                               capture_output=True, text=True, check=True)
-            out.append(tuple(float(v) for v in r.stdout.split()))
-    return out
+        runs = [benchlib.run_python(_JIT_SNIPPET, numba_cache_dir=cache) for _ in range(2)]
+    return [tuple(float(v) for v in out.split()) for out in runs]
 
 
 def evaluation_ab(reference, repeats):
-    """``bench/evolve.py``'s fixed workload (generation 0 of the default experiment, in this
-    process, on the default device) with the compiled robot loop and with the reference:
-    (samples, compiled samples/s, reference samples/s, identical results)."""
+    """``bench/speed/evolve_speed.py``'s fixed workload (generation 0 of the default
+    experiment, in this process, on the default device) with the compiled robot loop and with
+    the reference: (samples, compiled samples/s, reference samples/s, identical results)."""
     import dataclasses
     from host.evolution.experiment import EvolutionConfig, evaluate_population, SerialEvaluator
     from host.evolution.ga import initial_population
@@ -119,7 +112,7 @@ def evaluation_ab(reference, repeats):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = benchlib.parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="a short run (a few seconds)")
     ap.add_argument("--robots", type=int, default=100)
     ap.add_argument("--steps", type=int, default=None, help="control steps per repeat")
@@ -129,8 +122,9 @@ def main(argv=None):
                     help="the reference path measured beside the compiled loop")
     ap.add_argument("--no-jit", action="store_true", help="skip measuring the JIT compile time")
     ap.add_argument("--evaluation", action="store_true",
-                    help="also time bench/evolve.py's fixed workload (a whole evaluation of 100 "
-                         "chromosomes on the default device) with both paths (about 20 s)")
+                    help="also time bench/speed/evolve_speed.py's fixed workload (a whole "
+                         "evaluation of 100 chromosomes on the default device) with both paths "
+                         "(about 20 s)")
     a = ap.parse_args(argv)
     steps = a.steps or (300 if a.quick else 2000)
     repeats = a.repeats or (5 if a.quick else 7)
@@ -173,7 +167,7 @@ def main(argv=None):
               f"numba cache, {cached:.2f} s from the cache")
         result.update(jit_compile_s=round(cold, 3), jit_compile_cpu_s=round(cold_cpu, 3),
                       jit_cached_s=round(cached, 3))
-    print(json.dumps(result))
+    benchlib.print_result(result)
     return 0
 
 

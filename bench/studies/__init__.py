@@ -1,0 +1,1 @@
+"""Experiment studies: the measurements behind docs/results.md."""

@@ -1,0 +1,1 @@
+"""Checks of the test suite itself (planted bugs)."""
