@@ -9,13 +9,16 @@ A vector set is a folder with ``index.json`` and one sub-folder per case.  A cas
   (tick 1 first, ``N`` lines per tick);
 - ``signal.hex``: the packed phenotype word of every cell after every signaling step.
 
-The full format is documented in ``sim_vectors/README.md``.  Files are written
+The full format is documented in ``emulator/sim_vectors/README.md``.  Files are written
 deterministically (fixed seeds, sorted JSON keys, fixed formatting) so ``cbm vectors --out
-DIR`` reproduces the committed ``sim_vectors/`` byte for byte.
+DIR`` reproduces the committed ``emulator/sim_vectors/`` (package data, installed with the
+package: ``packaged_vectors()``) byte for byte.
 """
 
+import importlib.resources
 import json
 import os
+import pathlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,7 +33,7 @@ from machine.presets import get_preset
 from .signaling import SignalState
 
 __all__ = ["VectorCase", "Burst", "generate_cases", "write_vectors", "load_vectors", "load_case",
-           "packaged_vectors",
+           "packaged_vectors", "PACKAGED_FOLDER",
            "check_case", "FORMAT", "FORMAT_VERSION"]
 
 FORMAT = "cbm-vectors"
@@ -263,15 +266,21 @@ def write_vectors(out_dir, cases=None):
     return [c.name for c in cases]
 
 
+#: the package data folder of the toolkit's own golden vectors (``emulator/sim_vectors/``)
+PACKAGED_FOLDER = "sim_vectors"
+
+
 def packaged_vectors():
-    """The folder of the toolkit's own golden vectors (``sim_vectors/`` beside its packages),
-    wherever the command is run from; a ``FileFormatError`` when the installation lacks it."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    folder = os.path.join(root, "sim_vectors")
-    if not os.path.isfile(os.path.join(folder, "index.json")):
-        raise FileFormatError(f"the toolkit's golden vectors are not installed (no {folder}); "
+    """The folder of the toolkit's own golden vectors, package data of ``emulator``
+    (``emulator/sim_vectors/``, installed with it), wherever the command is run from; a
+    ``FileFormatError`` when the installation lacks them."""
+    folder = importlib.resources.files(__package__).joinpath(PACKAGED_FOLDER)
+    index = folder.joinpath("index.json")
+    if not isinstance(folder, pathlib.Path) or not index.is_file():
+        # not installed as files (say, a zip import) or installed without its package data
+        raise FileFormatError(f"the toolkit's golden vectors are not installed (no {index}); "
                               f"give the vector folder with --out DIR")
-    return folder
+    return str(folder)
 
 
 def _read_hex(path, count, width_bits, what, source="case.json"):

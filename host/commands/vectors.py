@@ -1,7 +1,7 @@
 """Write the golden simulation vectors, or replay them on a simulator.
 
-    cbm vectors --out DIR                          # write the set (= the committed sim_vectors/)
-    cbm vectors --replay verilator [--lanes L]     # replay sim_vectors/ (or --out DIR) on a simulator
+    cbm vectors --out DIR                          # write the set (= the committed emulator/sim_vectors/)
+    cbm vectors --replay verilator [--lanes L]     # replay the installed set (or --out DIR) on a simulator
     cbm vectors --export DIR [--lanes L]           # word streams + test bench for any Verilog simulator
 """
 
@@ -16,8 +16,8 @@ from emulator.vectors import write_vectors, load_vectors, packaged_vectors
 def configure(p):
     p.add_argument("--out", metavar="DIR", help="folder to write the vector set into (or to replay/export)")
     p.add_argument("--replay", metavar="SIMULATOR",
-                   help="replay the set in --out (default: the toolkit's own sim_vectors, wherever "
-                        "cbm runs) on: emulator, sim, verilator, icarus")
+                   help="replay the set in --out (default: the toolkit's own, installed with it as "
+                        "emulator/sim_vectors, wherever cbm runs) on: emulator, sim, verilator, icarus")
     p.add_argument("--check", action="store_true", help="the same as --replay emulator")
     p.add_argument("--export", metavar="DIR",
                    help="write, per case, the host-protocol word streams (cmd.hex, expect.hex), the "

@@ -1,4 +1,4 @@
-"""Replay the golden vectors (``sim_vectors/``) on any of the project's simulators.
+"""Replay the golden vectors (``emulator/sim_vectors/``) on any of the project's simulators.
 
 ``emulator``: the golden model itself; ``sim``: the gateware in Amaranth's simulator;
 ``verilator``: the generated Verilog compiled with Verilator; ``icarus``: the generated

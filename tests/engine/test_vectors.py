@@ -1,4 +1,4 @@
-"""Every committed golden vector case (sim_vectors/) replays on the compiled engine: the
+"""Every committed golden vector case (emulator/sim_vectors/) replays on the compiled engine: the
 phenotype after every growth tick and every signaling step, the tick count, and the
 channel sums of every burst."""
 
@@ -13,7 +13,7 @@ from emulator.vectors import load_vectors
 
 import engine
 
-VECTORS = os.path.join(os.path.dirname(__file__), "..", "..", "sim_vectors")
+VECTORS = os.path.join(os.path.dirname(__file__), "..", "..", "emulator", "sim_vectors")
 CASES = load_vectors(VECTORS)
 
 

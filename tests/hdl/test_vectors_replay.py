@@ -1,4 +1,4 @@
-"""Replay of every golden vector case (sim_vectors/, emulator.vectors) through the gateware.
+"""Replay of every golden vector case (emulator/sim_vectors/, emulator.vectors) through the gateware.
 
 Each case runs on the machine built for its configuration, with one lane and with the
 largest lane count up to 4 that divides X: LOAD_GENOTYPE, GROW (the phenotype memory is

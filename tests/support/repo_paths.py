@@ -3,5 +3,5 @@
 import pathlib
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-#: the committed golden vectors (sim_vectors/)
-VECTORS = str(REPO / "sim_vectors")
+#: the committed golden vectors (emulator/sim_vectors/, package data of emulator)
+VECTORS = str(REPO / "emulator" / "sim_vectors")

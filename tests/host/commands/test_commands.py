@@ -71,7 +71,7 @@ def test_world_help_lists_the_packaged_worlds(capsys, command):
 
 
 def test_vectors_replay_finds_the_packaged_vectors_from_anywhere(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)                # no sim_vectors/ here
+    monkeypatch.chdir(tmp_path)                # no vectors here
     rc, out, err = run(capsys, "vectors", "--replay", "emulator")
     assert rc == 0, err
     lines = out.splitlines()
