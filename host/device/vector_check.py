@@ -1,4 +1,4 @@
-"""Replay the golden vectors (``sim_vectors/``) on the devices.
+"""Replay the golden vectors (``emulator/sim_vectors/``) on the devices.
 
 ``emulator``: the golden model itself; ``sim``: the gateware in Amaranth's simulator;
 ``verilator``: the generated Verilog compiled with Verilator.  The hardware back ends are
