@@ -150,7 +150,7 @@ PRESETS = {
 
 #: a preset's neuron seed probability before docs/results.md measured today's (cho-song: 0.05
 #: until 0.2): the workload of the published engine figures and of the fixed-workload speedup
-#: of bench/evolve.py, the one the gateware tests were validated on, and what version-1 run
+#: of bench/speed/evolve_speed.py, the one the gateware tests were validated on, and what version-1 run
 #: folders were run with (they resume with it)
 EARLIER_SEED_PROBABILITY = {"cho-song": 0.05}
 

@@ -4,7 +4,7 @@ default experiment's wall time.
 One *sample* is one robot's sense -> drives -> one signaling burst -> motors -> move ->
 fitness.  The fixed workload is generation 0 of the default experiment (100 random
 chromosomes, seed 0, default world and parameters) with its chromosomes drawn at the seed
-probability of issue 10's target and its 2 x 2 output squares (0.05 and 2; today's
+probability the engine's published figures were measured at and its 2 x 2 output squares (0.05 and 2; today's
 defaults, 0.2 and 4, are measured beside it as ``default_*``: denser modules cost the
 engine more per sample), evaluated in this process, first
 compiled (the engine device and the compiled robot loop: ``samples_per_s``, warm JIT

@@ -8,7 +8,7 @@ Each seed runs in ``OUT/seed-S`` exactly as ``cbm evolve --seed S --out OUT/seed
 finished run is summarised without running it again, so the table of a long sweep can be
 printed again at no cost.  "Fresh" trials are trial numbers from 1,000,000 (start poses
 and noise the evolution never used; ``sensing_check``); blinded, every sensor reads "far".
-The targets are issue 11's: the final best (the last generation's champion) laps at
+The reproduction's targets: the final best (the last generation's champion) laps at
 least 70 % of fresh trials sighted and at most 10 % blind in at least 8 of 10 runs, and the
 median first lap no later than generation 23.  ``--at G`` summarises each run as of its
 first G generations (its result generation G - 1's champion): a run's first G

@@ -134,6 +134,6 @@ def main(args):
         print(f"best.json: the champion of generation {champ['generation']} (individual "
               f"{champ['champion_index']}, validation fitness {champ['champion_validation']:.3f} "
               f"over {VALIDATION_TRIALS} trials): it lapped {sighted} of {n} fresh trials sighted "
-              f"and {blind} of {n} blind (a quick check: bench/reproduce.py measures on more)")
+              f"and {blind} of {n} blind (a quick check: bench/studies/reproduce.py measures on more)")
     print(_written(folder, written))
     return 0
