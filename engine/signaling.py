@@ -249,7 +249,7 @@ class SignalState:
     # ------------------------------------------------------------------------------------
     def burst_parts(self):
         """``(numbers, bufs, cur, head, tail)`` for callers that run whole bursts inside their
-        own compiled loop (``host.robot.fused``): call ``cur = engine._kernels.burst_steps(
+        own compiled loop (``host.robot.fused``): call ``cur = engine.burst_steps(
         *numbers, bufs, cur, *head, drv, *tail, out, steps)`` with the neuron ``numbers``
         (threshold, reset, accumulator range) as constants of that loop, ``drv`` the flat
         ``int16`` drives ``(B * n_inputs,)`` (already checked) and ``out (B, n_channels)``

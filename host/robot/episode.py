@@ -1,19 +1,20 @@
 """The batched evaluation loop: a population of chromosomes, one robot each, one world.
 
 ``evaluate`` grows every module, then repeats, for at most ``max_samples`` sensor samples:
-sense -> drives -> one burst of signaling -> motor commands -> move (crash test) -> fitness;
-with the default ``RobotParams.caster`` ("compiled") the robot side of a sample is two
-compiled calls (``RobotBatch.sense_drives`` and ``RobotBatch.move_by_sums``).  A robot that
-crashes or completes a lap leaves the batch (its module too, with the modules'
-``select``), so the cost per sample falls as the run goes on.
+sense -> drives -> one burst of signaling -> motor commands -> move (crash test) -> fitness:
+``RobotBatch.sense_drives``, the modules' ``burst``, ``RobotBatch.move_by_sums`` (a kernel
+call each), or, on the engine device, ``RobotBatch.run_samples`` (whole samples in one
+compiled call).  A robot that crashes or completes a lap leaves the batch (its module too,
+with the modules' ``select``), so the cost per sample falls as the run goes on.
 
 A robot's result depends only on its chromosome, the world, the parameters and its own seed:
 never on the other robots of the batch, their order or their number.  The CoDi machine is
-reached only through a *backend* with ``grow(config, segments) -> modules`` whose modules
-have ``ticks``, ``stable``, ``phenotype``, ``neurons``, ``burst(drives, steps)`` and
-``select(keep)``; ``host.device`` provides one for every device
-(``DeviceBackend("engine" | "emulator" | "sim" | "verilator")``), all giving the same
-channel sums; ``DeviceBackend("engine")`` (the compiled model) is the default.
+reached only through the *backend* passed in, with ``grow(config, segments) -> modules``
+whose modules have ``ticks``, ``stable``, ``phenotype``, ``neurons``, ``burst(drives,
+steps)`` and ``select(keep)`` (and, for ``run_samples``, ``burst_parts`` and
+``bursts_done``); ``host.device.get_backend(name)`` gives one for every device, all giving
+the same channel sums.  Without one, ``default_backend()`` is used: the device registry's
+default (the compiled engine).
 """
 
 import math
@@ -22,20 +23,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from machine import validate_segments
+from machine.checks import check_int, known_fields
 from machine.errors import ConfigError, InputError
-from host.robot.interface import InterfaceParams, BrainInterface
-from host.device import DeviceBackend
 from .fitness import ClockwiseProgress
-from .fused import run_samples
-from machine.checks import known_fields
-from host.robot.khepera import RobotParams, RobotBatch
+from .interface import InterfaceParams, BrainInterface
+from .khepera import RobotParams, RobotBatch
 from .sensors import N_SENSORS
 from .trials import TrialParams, start_pose, trial_seed
 from .world import load_world
-from machine.checks import check_int
 
 __all__ = ["EpisodeParams", "Trace", "EpisodeResult", "TrialResult", "evaluate_trials",
-           "evaluate", "DEFAULT_MAX_SAMPLES"]
+           "evaluate", "default_backend", "DEFAULT_MAX_SAMPLES"]
 
 #: 5000 samples = 500 s of robot time at the default 100 ms step.  A lap of the default
 #: world ("baffles") along the corridor's middle is about 2.6 m, about 1050 samples at
@@ -121,6 +119,13 @@ class EpisodeResult:
     trace: Trace = None
 
 
+def default_backend():
+    """The CoDi back end of an evaluation that names none: the device registry's default
+    (``host.device.get_backend()``, the compiled engine)."""
+    from host.device import get_backend
+    return get_backend()
+
+
 class _Recorder:
     """Collects one robot's samples while it is in the batch."""
 
@@ -157,7 +162,7 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
     world: a ``World``, a packaged world's name or a path (default: the default world).
     seeds: one seed per robot (int or ``numpy.random.SeedSequence``), for its noise.
     params: ``EpisodeParams`` (interface, robot, max_samples).
-    backend: the CoDi back end (default ``DeviceBackend("engine")``).
+    backend: the CoDi back end (default ``default_backend()``).
     trace_robot: index of one robot whose run is recorded in ``result.trace``.
     poses: ``(B, 3)`` start poses (x, y, heading), one per robot (default: the world's start).
     blind: every sensor is forced to "far" (it reads 0, the input 32), whatever the robot
@@ -176,7 +181,7 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
         raise InputError(f"evaluate needs one seed per robot: {B} chromosomes, {len(seeds)} seeds")
     if trace_robot is not None and not (isinstance(trace_robot, (int, np.integer)) and 0 <= trace_robot < B):
         raise InputError(f"trace_robot must be a robot index in 0..{B - 1}, not {trace_robot!r}")
-    backend = backend or DeviceBackend("engine")
+    backend = backend if backend is not None else default_backend()
 
     fitness = np.zeros(B)
     lap = np.zeros(B, bool)
@@ -210,17 +215,17 @@ def evaluate(segments, world=None, seeds=None, params: EpisodeParams = None, bac
 
     used = 0
     try:
-        # the engine with the compiled robot loop runs up to a noise block of samples in
-        # one compiled call (host.robot.fused); otherwise one sample is two compiled calls
-        # around the burst (RobotParams.caster "compiled"), or the numpy/pymunk reference
-        # path; all give the same results
+        # the engine with the compiled robot kernels runs up to a noise block of samples in
+        # one compiled call (RobotBatch.run_samples); otherwise a sample is a kernel call on
+        # either side of the modules' burst (the compiled kernels or the reference); all
+        # give the same results
         fused = rec is None and robots.compiled and hasattr(modules, "burst_parts")
         far = np.asarray(far_drives).reshape(-1) if blind else None
         while used < params.max_samples:
             parts = modules.burst_parts() if fused else None
             if parts is not None:
-                n, done = run_samples(robots, modules, parts, iface, progress, steps,
-                                      params.max_samples - used, far)
+                n, done = robots.run_samples(modules, parts, iface, progress, steps,
+                                             params.max_samples - used, far)
                 used += n
             else:
                 values, drives, scaled = robots.sense_drives(iface)

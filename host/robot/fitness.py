@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ClockwiseProgress", "clockwise_fitness", "TWO_PI"]
+__all__ = ["ClockwiseProgress", "clockwise_step", "clockwise_fitness", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -21,22 +21,34 @@ def _bearings(cx, cy, x, y):
     return np.array([math.atan2(b - cy, a - cx) for a, b in zip(x.tolist(), y.tolist())])
 
 
+def clockwise_step(cx, cy, x, y, bearing, total):
+    """Add each robot's clockwise angle round (cx, cy) from its last ``bearing`` to (x, y):
+    ``total`` and ``bearing`` (arrays) are updated in place (the numpy form of the compiled
+    kernels' ``_bearing_step``)."""
+    b = _bearings(cx, cy, np.asarray(x, np.float64), np.asarray(y, np.float64))
+    d = np.remainder(b - bearing + math.pi, TWO_PI) - math.pi          # [-pi, pi)
+    total -= d                                                          # clockwise > 0
+    bearing[:] = b
+
+
 class ClockwiseProgress:
-    """Accumulated clockwise angle of a batch of robots round a centre."""
+    """Accumulated clockwise angle of a batch of robots round a centre.
+
+    ``total (B,)``: the angle so far (radians, clockwise positive); ``bearing (B,)``: each
+    robot's last bearing from the centre.  Both are updated in place, by ``update`` or by the
+    robot kernels (``RobotBatch.move_by_sums``).
+    """
 
     def __init__(self, centre, x, y):
         self.cx, self.cy = float(centre[0]), float(centre[1])
         x = np.asarray(x, np.float64).reshape(-1)
         y = np.asarray(y, np.float64).reshape(-1)
-        self._bearing = _bearings(self.cx, self.cy, x, y)
+        self.bearing = _bearings(self.cx, self.cy, x, y)
         self.total = np.zeros(x.size)
 
     def update(self, x, y):
         """Add the clockwise angle from the last positions to these; returns ``fitness``."""
-        b = _bearings(self.cx, self.cy, np.asarray(x, np.float64), np.asarray(y, np.float64))
-        d = np.remainder(b - self._bearing + math.pi, TWO_PI) - math.pi    # [-pi, pi)
-        self.total -= d                                                      # clockwise > 0
-        self._bearing = b
+        clockwise_step(self.cx, self.cy, x, y, self.bearing, self.total)
         return self.fitness
 
     @property
@@ -50,7 +62,7 @@ class ClockwiseProgress:
     def select(self, keep):
         new = object.__new__(ClockwiseProgress)
         new.cx, new.cy = self.cx, self.cy
-        new._bearing = self._bearing[keep]
+        new.bearing = self.bearing[keep]
         new.total = self.total[keep]
         return new
 

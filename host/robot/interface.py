@@ -23,7 +23,7 @@ from machine.checks import known_fields
 from .sensors import N_SENSORS
 from machine.checks import check_int
 
-__all__ = ["InterfaceParams", "BrainInterface", "FACES", "scale_sensor"]
+__all__ = ["InterfaceParams", "BrainInterface", "FACES", "scale_sensor", "sensor_drives"]
 
 #: side faces by name: (axis fixed, value at the low or high end)
 FACES = {"west": ("x", 0), "east": ("x", 1), "south": ("y", 0), "north": ("y", 1)}
@@ -33,6 +33,20 @@ def scale_sensor(values):
     """IR values 0..1023 -> 1..32, inverted (0 -> 32 far, 1023 -> 1 touching)."""
     v = np.asarray(values, np.int64)
     return 32 - (np.clip(v, 0, 1023) >> 5)
+
+
+def _levels(scaled, t0, t1):
+    s = np.asarray(scaled)
+    return (s >= t0).astype(np.int64) + (s > t1)
+
+
+def sensor_drives(values, sensors, input_sensor, input_ring, t0, t1, drive):
+    """``(drives (B, n_inputs) int64, scaled (B, n_sensors))`` for ``(B, 8)`` IR values, from
+    an interface's ``BrainInterface.tables`` (the numpy form of the interface part of the
+    compiled ``kernels.sense_batch``)."""
+    sc = scale_sensor(np.asarray(values)[:, sensors])
+    driven = _levels(sc, t0, t1)[:, input_sensor] >= input_ring
+    return driven.astype(np.int64) * drive, sc
 
 
 def _int(v, name, lo, hi):
@@ -192,25 +206,24 @@ class BrainInterface:
         t0, t1 = self.params.thresholds
         return self._sensors, self.input_sensor, self.input_ring, int(t0), int(t1), int(self.params.drive)
 
-    def scaled(self, sensor_values):
-        """``(B, n_sensors)`` scaled activations 1..32 of the used sensors (for plots and traces)."""
+    @staticmethod
+    def _values(sensor_values):
         v = np.asarray(sensor_values)
         if v.ndim != 2 or v.shape[1] != N_SENSORS:
             raise InputError(f"sensor values must have shape (robots, {N_SENSORS}), not {v.shape}")
-        return scale_sensor(v[:, self._sensors])
+        return v
+
+    def scaled(self, sensor_values):
+        """``(B, n_sensors)`` scaled activations 1..32 of the used sensors (for plots and traces)."""
+        return scale_sensor(self._values(sensor_values)[:, self._sensors])
 
     def levels(self, scaled):
         """``(B, n_sensors)`` which square each activation drives: 0 smallest, 1 middle, 2 largest."""
-        t0, t1 = self.params.thresholds
-        s = np.asarray(scaled)
-        return (s >= t0).astype(np.int64) + (s > t1)
+        return _levels(scaled, *self.params.thresholds)
 
     def drives(self, sensor_values):
         """``(drives (B, n_inputs) int64, scaled (B, n_sensors))`` for ``(B, 8)`` IR values."""
-        sc = self.scaled(sensor_values)
-        lev = self.levels(sc)
-        driven = lev[:, self.input_sensor] >= self.input_ring
-        return driven.astype(np.int64) * self.params.drive, sc
+        return sensor_drives(self._values(sensor_values), *self.tables)
 
     def motor_commands(self, channel_sums):
         """``(B, 2)`` (left, right) motor commands in speed units from ``(B, 2)`` channel sums."""

@@ -1,29 +1,34 @@
-"""The compiled robot loop: sensing, the controller interface, kinematics, crash test, fitness.
+"""The compiled robot kernels: sensing, the controller interface, kinematics, crash test,
+fitness.
 
 Small ``njit(cache=True)`` functions over plain arrays, nopython, one thread (the evaluation
-already runs in a process pool).  One sample of a whole batch is two calls:
+already runs in a process pool).  ``RobotBatch`` (``host.robot.khepera``) calls them; one
+sample of a whole batch is two calls:
 
 - ``sense_batch``: pose -> the eight IR values (Michel's three-ray model and noise) and,
   when the interface's tables are given, the scaled activations and the drives;
 - ``post_batch``: channel sums -> motor commands -> motion (motor noise) -> crash test ->
-  the clockwise progress; it returns how many robots are done (crashed or lapped).
+  the clockwise progress; it returns how many robots are done (crashed or lapped);
 
-``move_batch`` (motion and crash test from motor commands) and ``cast_batch`` (first hits
-of arbitrary rays) serve ``RobotBatch.move`` and ``CompiledRayCaster``.  All share the
-per-robot helpers below (inlined into each kernel: fewer functions to compile), so every
-path does the same float operations.  Numbers are arguments, not closure constants, so
-one compilation (cached on disk) serves every parameter set.
+and ``host.robot.fused`` runs whole samples, the engine's burst between the two, in one
+call.  ``move_batch`` (motion and crash test from motor commands: ``RobotBatch.move``) and
+``cast_batch`` (first hits of arbitrary rays: ``reference.CompiledRayCaster``, for the tests)
+share the same per-robot helpers below (inlined into each kernel: fewer functions to
+compile), so every path does the same float operations.  Numbers are arguments, not
+closure constants, so one compilation (cached on disk) serves every parameter set.
 
-**Bit-identical to the numpy/pymunk path.**  Every helper performs, in the same order, the
-IEEE operations of the numpy code it replaces (``NumpyRayCaster.cast``, ``IRSensors``,
-``michel_noise``, ``RobotBatch.move``, ``ClockwiseProgress.update``) and of chipmunk's
-circle-segment test (``CircleToSegment``: ``distsq < r * r``) that the pymunk batch uses to
-decide crashes; ``cos``, ``sin``, ``atan2`` and ``fmod`` are the C library's, as Python's
-``math`` calls.  No fast-math, no reassociation, no SIMD transcendental functions, so a
-robot's numbers do not depend on its place in the batch.  With ``NUMBA_DISABLE_JIT=1`` the
-same functions run as Python.
+**Bit-identical to the reference.**  ``host.robot.reference`` does the same work with numpy
+and pymunk (``ReferenceKernels``: the same three batch kernels, selected with
+``RobotParams(caster="numpy" | "pymunk")``).  Every helper performs, in the same order, the
+IEEE operations of the numpy code it mirrors (``NumpyRayCaster.cast``, ``sensor_values``,
+``michel_noise``, ``ReferenceKernels.move_batch``, ``fitness.clockwise_step``) and of
+chipmunk's circle-segment test (``CircleToSegment``: ``distsq < r * r``) that the reference
+uses to decide crashes; ``cos``, ``sin``, ``atan2`` and ``fmod`` are the C library's, as
+Python's ``math`` calls.  No fast-math, no reassociation, no SIMD transcendental functions,
+so a robot's numbers do not depend on its place in the batch.  With ``NUMBA_DISABLE_JIT=1``
+the same functions run as Python.
 
-Array layouts (``segment_table`` below; ``IRSensors.rays``):
+Array layouts (``segment_table`` below; ``sensors.ray_table``; ``sensors.NOISE_COLUMNS``):
 
 - ``segs (5, S)``: rows ``ax, ay, ex, ey, ee`` of the world's wall segments ``a -> a + e``,
   ``ee = ex**2 + ey**2``;
@@ -38,14 +43,13 @@ import math
 
 import numpy as np
 
-from .jit import njit
-from .sensors import CENTRE_DEPTHS, CENTRE_VALUES, SIDE_DEPTHS, SIDE_VALUES, N_SENSORS
+from engine.jit import njit
+from .sensors import (CENTRE_DEPTHS, CENTRE_VALUES, SIDE_DEPTHS, SIDE_VALUES, N_SENSORS,
+                      RAYS_PER_SENSOR, FACTOR_COLUMN, LOW_COLUMN, MOTOR_COLUMN)
 
 __all__ = ["segment_table", "wrap_angle", "drive_step", "touches_wall",
-           "cast_batch", "sense_batch", "move_batch", "post_batch",
-           "N_SENSORS", "RAYS_PER_SENSOR"]
+           "cast_batch", "sense_batch", "move_batch", "post_batch"]
 
-RAYS_PER_SENSOR = 3
 PI = math.pi
 TWO_PI = 2.0 * math.pi
 INF = math.inf
@@ -55,7 +59,7 @@ _CENTRE_VALUES = np.array(CENTRE_VALUES, np.int64)
 _SIDE_DEPTHS = np.array(SIDE_DEPTHS, np.float64)
 _SIDE_VALUES = np.array(SIDE_VALUES, np.int64)
 #: noise columns
-_LOW, _MOTOR = N_SENSORS, 2 * N_SENSORS
+_FACTOR, _LOW, _MOTOR = FACTOR_COLUMN, LOW_COLUMN, MOTOR_COLUMN
 
 
 def segment_table(segments):
@@ -152,7 +156,7 @@ def _first_hit(ox, oy, dx, dy, length, segs, idx, k):
 
 @njit(cache=True, inline="always")
 def _tabled(depth, depths, values):
-    """Michel's value for the first wall at forward ``depth`` (``tabled_value``)."""
+    """Michel's value for the first wall at forward ``depth`` (``reference.tabled_value``)."""
     for m in range(depths.size):
         if depth <= depths[m]:
             return values[m]
@@ -182,7 +186,7 @@ def _sense_one(x, y, c, s, rays, reach, segs, idx, sums):
 
 @njit(cache=True, inline="always")
 def _michel(v, u_factor, u_low):
-    """Michel's sensor noise on one sum (``michel_noise``)."""
+    """Michel's sensor noise on one sum (``reference.michel_noise``)."""
     if v < 7:
         return int(math.floor(u_low * 7.0))
     if v > 1022:
@@ -205,7 +209,8 @@ def _bearing_step(cx, cy, x, y, bearing, total, i):
 
 @njit(cache=True, nogil=True)
 def cast_batch(ox, oy, dx, dy, length, cx, cy, reach, segs, out):
-    """``NumpyRayCaster.cast``: ``out (B, R)`` hit distances of ``(B, R)`` rays (inf: none)."""
+    """``reference.NumpyRayCaster.cast``: ``out (B, R)`` hit distances of ``(B, R)`` rays
+    (inf: none)."""
     idx = np.empty(segs.shape[1], np.int64)
     for b in range(ox.shape[0]):
         k = _near(cx[b], cy[b], reach, segs, idx)
@@ -221,7 +226,7 @@ def sense_batch(x, y, theta, noise, row, sensor_noise, rays, reach, segs,
     With ``sensor_noise`` the draws are ``noise[:, row]``.  When ``drives`` has columns, the
     interface runs too: ``scaled (B, n_sensors)`` gets ``32 - v // 32`` of the ``sensors``
     used, each sensor's level (0, 1, 2 from the thresholds ``t0``, ``t1``) drives input
-    cell j with ``drive`` when it is at least ``input_ring[j]`` (``BrainInterface.drives``).
+    cell j with ``drive`` when it is at least ``input_ring[j]`` (``interface.sensor_drives``).
     """
     idx = np.empty(segs.shape[1], np.int64)
     sums = np.empty(N_SENSORS, np.int64)
@@ -232,7 +237,7 @@ def sense_batch(x, y, theta, noise, row, sensor_noise, rays, reach, segs,
         _sense_one(x[i], y[i], math.cos(th), math.sin(th), rays, reach, segs, idx, sums)
         for q in range(N_SENSORS):
             if sensor_noise:
-                values[i, q] = _michel(sums[q], noise[i, row, q], noise[i, row, _LOW + q])
+                values[i, q] = _michel(sums[q], noise[i, row, _FACTOR + q], noise[i, row, _LOW + q])
             else:
                 values[i, q] = min(sums[q], 1023)
         if n_inputs:
@@ -250,7 +255,7 @@ def _move_one(i, left, right, x, y, theta, crashed, noise, row, motor_noise,
               mm_per_unit, wheel_base, radius, segs):
     """Move robot i (unless it has crashed) and test for a crash; True if it crashed now.
 
-    A crashed robot does not move (its heading is re-wrapped, as the numpy path does); a
+    A crashed robot does not move (its heading is re-wrapped, as the reference does); a
     robot whose disc touches a wall after the move is put back (stays at its last free pose)
     and is marked crashed.
     """
@@ -276,7 +281,8 @@ def _move_one(i, left, right, x, y, theta, crashed, noise, row, motor_noise,
 @njit(cache=True, nogil=True)
 def move_batch(left, right, x, y, theta, crashed, noise, row, motor_noise,
                mm_per_unit, wheel_base, radius, segs, new):
-    """``RobotBatch.move``: ``new (B,)`` gets whether each robot crashed in this step.
+    """Motor commands -> move -> crash test: ``new (B,)`` gets whether each robot crashed in
+    this step.
 
     Returns False, moving nothing, if a wheel would move the robot's radius or more.
     """

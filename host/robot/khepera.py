@@ -1,56 +1,42 @@
 """A batch of simulated Kheperas: differential drive, crash detection, noise.
 
-Two implementations of the same robot, with the same results bit for bit:
-
-- ``caster="compiled"`` (the default): sensing, motion and the crash test are the compiled
-  kernels of ``host.robot.kernels``; a crash is chipmunk's own circle-segment test
-  (``distance < radius``) done in the kernel, and no pymunk space is built;
-- ``caster="numpy"`` or ``"pymunk"`` (the reference): all robots of a batch share one
-  ``pymunk`` space holding the world's walls as static segments; each robot is a 55 mm disc
-  (a sensor shape on a dynamic body, so that contacts with the static walls are reported but
-  never resolved) in a collision category that walls see and robots do not, so robots
-  neither collide with nor see each other; the rays are cast by numpy or by pymunk's
-  segment queries.
+``RobotBatch`` holds the robots' poses, crash flags and noise, and does each step of a
+sample with one call of the compiled kernels (``host.robot.kernels``): ``sense_drives``
+(pose -> IR values -> the controller interface's drives), ``move_by_sums`` (a module's
+channel sums -> motor commands -> move -> crash test -> fitness), or ``run_samples``
+(whole samples, the engine's burst between the two: ``host.robot.fused``).  A crash is
+chipmunk's circle-segment test (``distance < radius``) done in the kernel.  With
+``RobotParams(caster="numpy" | "pymunk")`` the same batch runs on the reference kernels
+instead (``host.robot.reference.ReferenceKernels``: numpy, pymunk's ray queries and
+contact detection), with the same results bit for bit.
 
 A control step moves every robot kinematically (motor commands -> wheel speeds -> new pose,
 Michel's motor noise on), then every robot whose disc now touches a wall has crashed: it is
 put back at its last free pose (the pose before the step) and stops for good.
 
 Each robot has its own ``numpy.random.Generator``; its noise is pre-drawn in blocks of
-``NOISE_BLOCK`` control steps (19 uniforms a step: 8 sensor factors, 8 low-reading draws and
-3 motor factors), always the same layout whatever noise is switched on, so that a robot's run
-depends only on its own seed and never on the other robots of the batch.
+``NOISE_BLOCK`` control steps (``sensors.NOISE_COLUMNS`` = 19 uniforms a step: 8 sensor
+factors, 8 low-reading draws and 3 motor factors), always the same layout whatever noise is
+switched on, so that a robot's run depends only on its own seed and never on the other
+robots of the batch.
 """
 
-import math
 from dataclasses import dataclass, asdict
 
 import numpy as np
-import pymunk
 
 from machine.errors import ConfigError, InputError
 from machine.checks import check_number, known_fields
-from .sensors import (IRSensors, CompiledRayCaster, NumpyRayCaster, PymunkRayCaster, N_SENSORS,
-                      SIDE_RAY_DEG)
+from . import fused, kernels
+from .sensors import N_SENSORS, NOISE_COLUMNS, SIDE_RAY_DEG, ray_table
 from .world import World
 
-__all__ = ["RobotParams", "RobotBatch", "build_space", "WALL_CATEGORY", "ROBOT_CATEGORY",
-           "WALL_FILTER", "ROBOT_FILTER", "RAY_FILTER", "NOISE_BLOCK", "NOISE_COLUMNS", "CASTERS"]
+__all__ = ["RobotParams", "RobotBatch", "NOISE_BLOCK", "NOISE_COLUMNS", "CASTERS"]
 
-WALL_CATEGORY = 0b01
-ROBOT_CATEGORY = 0b10
-#: walls are seen by robots and rays
-WALL_FILTER = pymunk.ShapeFilter(categories=WALL_CATEGORY)
-#: robots touch walls only (not each other)
-ROBOT_FILTER = pymunk.ShapeFilter(categories=ROBOT_CATEGORY, mask=WALL_CATEGORY)
-#: sensor rays see walls only (not robots)
-RAY_FILTER = pymunk.ShapeFilter(mask=WALL_CATEGORY)
-_WALL_TYPE, _ROBOT_TYPE = 1, 2
+#: control steps of noise drawn at a time (and the most samples ``run_samples`` runs at once)
 NOISE_BLOCK = 64
-#: per-step noise columns: 0..7 sensor factors, 8..15 low-reading draws, 16..18 motor factors
-NOISE_COLUMNS = 2 * N_SENSORS + 3
-#: the robot loop's implementations: compiled kernels (default), or pymunk physics with the
-#: numpy or pymunk ray caster (the reference); all give the same results
+#: the robot loop's implementations: the compiled kernels (default), or the reference with
+#: the numpy or pymunk ray caster; all give the same results
 CASTERS = ("compiled", "numpy", "pymunk")
 _NO_NOISE = np.zeros((0, 1, NOISE_COLUMNS))
 _NO_INT = np.zeros(0, np.int64)
@@ -71,7 +57,7 @@ class RobotParams:
     sensor_noise: bool = True       # Michel's +-10 % sensor noise and random low readings
     motor_noise: bool = True        # Michel's x, y (+-10 %) and heading (+-5 %) motor noise
     side_ray_deg: float = SIDE_RAY_DEG
-    #: "compiled" (compiled kernels, no pymunk) or the pymunk reference with the "numpy" or
+    #: "compiled" (the compiled kernels) or the reference kernels with the "numpy" or
     #: "pymunk" ray caster; the three give the same results
     caster: str = "compiled"
 
@@ -102,23 +88,6 @@ class RobotParams:
         return cls(**known_fields(cls, d, "robot"))
 
 
-def build_space(world: World):
-    """A pymunk space with the world's walls as static segments in ``WALL_CATEGORY``."""
-    space = pymunk.Space()
-    for (a, b) in world.segments.tolist():
-        seg = pymunk.Segment(space.static_body, tuple(a), tuple(b), 0.0)
-        seg.filter = WALL_FILTER
-        seg.collision_type = _WALL_TYPE
-        space.add(seg)
-    return space
-
-
-def _cos_sin(theta):
-    """cos and sin of each angle with ``math`` (exactly the same bits whatever the batch)."""
-    t = theta.tolist()
-    return np.array([math.cos(v) for v in t]), np.array([math.sin(v) for v in t])
-
-
 class _Noise:
     """Per-robot uniform draws, pre-drawn ``NOISE_BLOCK`` control steps at a time."""
 
@@ -127,21 +96,14 @@ class _Noise:
         self.block = np.empty((len(self.rngs), NOISE_BLOCK, NOISE_COLUMNS))
         self.row = NOISE_BLOCK
 
-    def current(self):
+    def block_row(self):
+        """``(block (B, NOISE_BLOCK, NOISE_COLUMNS), row)`` of the present step (the next
+        block is drawn when it is due)."""
         if self.row == NOISE_BLOCK:
             for i, g in enumerate(self.rngs):
                 self.block[i] = g.random((NOISE_BLOCK, NOISE_COLUMNS))
             self.row = 0
-        return self.block[:, self.row]
-
-    def block_row(self):
-        """``(block (B, NOISE_BLOCK, NOISE_COLUMNS), row)`` of the present step."""
-        self.current()
         return self.block, self.row
-
-    def advance(self):
-        self.current()
-        self.row += 1
 
     def select(self, keep):
         new = object.__new__(_Noise)
@@ -157,16 +119,16 @@ class RobotBatch:
     ``sense()`` reads the eight IR sensors of every robot at the present step; ``move(left,
     right)`` applies motor commands (speed units), detects crashes and ends the step.
     ``sense_drives(interface)`` and ``move_by_sums(sums, interface, progress)`` do a whole
-    sample's robot side around a module's burst (one compiled call each with the default
-    ``caster``).  Crashed robots stay where they stopped and ignore later commands.
-    ``select(keep)`` returns a batch of only some robots (the old batch must not be used
-    afterwards).  The compiled batch updates ``x``, ``y``, ``theta`` and ``crashed`` in
-    place (copy them to keep a snapshot).
+    sample's robot side around a module's burst, one kernel call each; ``run_samples`` runs
+    whole samples with the engine's burst in one compiled call.  Crashed robots stay where
+    they stopped and ignore later commands.  ``select(keep)`` returns a batch of only some
+    robots (the old batch must not be used afterwards).  ``x``, ``y``, ``theta`` and
+    ``crashed`` are updated in place (copy them to keep a snapshot).
     """
 
     def __init__(self, world: World, seeds, params: RobotParams = None, poses=None):
         self.world = world
-        self.params = params = params or RobotParams()
+        self.params = p = params or RobotParams()
         seeds = list(seeds)
         B = len(seeds)
         if poses is None:
@@ -178,202 +140,82 @@ class RobotBatch:
         self.crashed = np.zeros(B, bool)
         self.steps = 0
         self._noise = _Noise(np.random.default_rng(s) for s in seeds)
+        self._noisy = p.sensor_noise or p.motor_noise
         self._stale = False
-        self._cs = None
-        self.compiled = params.caster == "compiled"
-        if self.compiled:
-            from . import kernels                    # numba is imported on first use only
-            self._k = kernels
-            self.space = None
-            caster = CompiledRayCaster(world.segments)
-            self._segs = caster.segs
-            self.sensors = IRSensors(caster, params.side_ray_deg)
-            self._mm_per_unit = params.speed_unit * params.dt
-            return
-        self.space = space = build_space(world)
-        if params.caster == "numpy":
-            caster = NumpyRayCaster(world.segments)
+        # the kernels' constant arguments
+        self._rays, self._reach = ray_table(p.side_ray_deg)
+        self._segs = kernels.segment_table(world.segments)
+        self._mm_per_unit = p.speed_unit * p.dt
+        if p.caster == "compiled":
+            self._kernels = kernels
         else:
-            caster = PymunkRayCaster(space, RAY_FILTER)
-        self.sensors = IRSensors(caster, params.side_ray_deg)
-        self._bodies = []
-        self._slot = {}
-        for i in range(B):
-            body = pymunk.Body(1.0, 1.0)
-            body.position = (float(self.x[i]), float(self.y[i]))
-            shape = pymunk.Circle(body, params.radius)
-            shape.sensor = True
-            shape.filter = ROBOT_FILTER
-            shape.collision_type = _ROBOT_TYPE
-            space.add(body, shape)
-            self._bodies.append(body)
-            self._slot[shape] = i
-        self._touched = []
-        space.on_collision(_ROBOT_TYPE, _WALL_TYPE, begin=self._on_touch)
-
-    def _on_touch(self, arbiter, space, data):
-        a, b = arbiter.shapes
-        self._touched.append(a if a.collision_type == _ROBOT_TYPE else b)
-
-    def _check(self):
-        if self._stale:
-            raise RuntimeError("this RobotBatch was replaced by select(); use the batch it returned")
+            from .reference import ReferenceKernels
+            self._kernels = ReferenceKernels(world, p.caster, p.radius, p.dt, self.x, self.y)
 
     @property
     def n(self):
         return self.x.size
 
     @property
+    def compiled(self):
+        """Whether the batch runs on the compiled kernels (not the reference)."""
+        return self._kernels is kernels
+
+    @property
     def poses(self):
         """``(B, 3)`` x, y (mm), heading (radians)."""
         return np.stack([self.x, self.y, self.theta], 1)
 
-    def _noise_row(self):
-        p = self.params
-        if not (p.sensor_noise or p.motor_noise):
-            return None
-        return self._noise.current()
-
-    def _noise_block(self):
-        """``(block, row)`` for the kernels (an empty block when all noise is off)."""
-        p = self.params
-        if not (p.sensor_noise or p.motor_noise):
-            return _NO_NOISE, 0
-        return self._noise.block_row()
-
-    def noise_span(self, n_max):
-        """How many of the next ``n_max`` control steps the present noise block covers
-        (``host.robot.fused`` runs them in one call; the block is drawn if it is due)."""
-        self._check()
-        p = self.params
-        if not (p.sensor_noise or p.motor_noise):
-            return n_max
-        self._noise.current()
-        return min(n_max, NOISE_BLOCK - self._noise.row)
-
-    def samples_done(self, k):
-        """``k`` control steps were run in place by ``host.robot.fused``."""
-        p = self.params
-        if p.sensor_noise or p.motor_noise:
-            self._noise.row += k
-        self.steps += k
-
-    def _end_step(self):
-        p = self.params
-        if p.sensor_noise or p.motor_noise:
-            self._noise.advance()
-        self.steps += 1
-
-    def _sense_kernel(self, sensors, input_sensor, input_ring, t0, t1, drive, scaled, drives):
-        values = np.empty((self.n, N_SENSORS), np.int64)
-        block, row = self._noise_block()
-        ir = self.sensors
-        self._k.sense_batch(self.x, self.y, self.theta, block, row, self.params.sensor_noise,
-                            ir.rays, ir.reach, self._segs, sensors, input_sensor, input_ring,
-                            t0, t1, drive, values, scaled, drives)
-        return values
+    # ------------------------------------------------------------------------------------
+    # one sample: sense -> drives, (the module's burst), sums -> motors -> move -> fitness
 
     def sense(self):
         """``(B, 8)`` int64 IR values 0..1023 at the present poses (this step's noise)."""
-        self._check()
-        if self.compiled:
-            return self._sense_kernel(_NO_INT, _NO_INT, _NO_INT, 0, 0, 0, _NO_INT2, _NO_INT2)
-        if self._cs is None:
-            self._cs = _cos_sin(self.theta)
-        c, s = self._cs
-        row = self._noise_row() if self.params.sensor_noise else None
-        if row is None:
-            return self.sensors.read(self.x, self.y, c, s)
-        return self.sensors.read(self.x, self.y, c, s, row[:, :N_SENSORS], row[:, N_SENSORS:2 * N_SENSORS])
+        return self._sense(_NO_INT, _NO_INT, _NO_INT, 0, 0, 0, _NO_INT2, _NO_INT2)
 
     def sense_drives(self, interface):
         """``(values (B, 8), drives (B, n_inputs), scaled (B, n_sensors))``: ``sense()`` and
-        ``interface.drives(values)`` (a ``BrainInterface``) in one compiled call."""
-        self._check()
-        if not self.compiled:
-            values = self.sense()
-            drives, scaled = interface.drives(values)
-            return values, drives, scaled
+        ``interface.drives(values)`` (a ``BrainInterface``) in one kernel call."""
         sensors, input_sensor, input_ring, t0, t1, drive = interface.tables
         scaled = np.empty((self.n, sensors.size), np.int64)
         drives = np.empty((self.n, input_sensor.size), np.int64)
-        values = self._sense_kernel(sensors, input_sensor, input_ring, t0, t1, drive, scaled, drives)
+        values = self._sense(sensors, input_sensor, input_ring, t0, t1, drive, scaled, drives)
         return values, drives, scaled
 
-    def _too_fast(self):
-        return InputError("a wheel moves more than the robot's radius in one control step; "
-                          "lower speed_unit or dt (the crash test would miss walls)")
+    def _sense(self, sensors, input_sensor, input_ring, t0, t1, drive, scaled, drives):
+        self._check()
+        values = np.empty((self.n, N_SENSORS), np.int64)
+        block, row = self._noise_block()
+        self._kernels.sense_batch(self.x, self.y, self.theta, block, row, self.params.sensor_noise,
+                                  self._rays, self._reach, self._segs, sensors, input_sensor,
+                                  input_ring, t0, t1, drive, values, scaled, drives)
+        return values
 
     def move(self, left, right):
         """Drive every robot one control step; returns ``(B,)`` bool: crashed in this step."""
         self._check()
         p = self.params
-        left = np.asarray(left, np.float64).reshape(-1)
-        right = np.asarray(right, np.float64).reshape(-1)
+        left = np.ascontiguousarray(np.asarray(left, np.float64).reshape(-1))
+        right = np.ascontiguousarray(np.asarray(right, np.float64).reshape(-1))
         if left.shape != (self.n,) or right.shape != (self.n,):
             raise InputError(f"motor commands must have shape ({self.n},)")
-        if self.compiled:
-            new = np.zeros(self.n, bool)
-            block, row = self._noise_block()
-            if not self._k.move_batch(np.ascontiguousarray(left), np.ascontiguousarray(right),
-                                      self.x, self.y, self.theta, self.crashed, block, row,
-                                      p.motor_noise, self._mm_per_unit, p.wheel_base, p.radius,
-                                      self._segs, new):
-                raise self._too_fast()
-            self._end_step()
-            return new
-        vl = left * (p.speed_unit * p.dt)
-        vr = right * (p.speed_unit * p.dt)
-        if self.n and max(np.abs(vl).max(), np.abs(vr).max()) * 1.1 >= p.radius:
+        new = np.zeros(self.n, bool)
+        block, row = self._noise_block()
+        if not self._kernels.move_batch(left, right, self.x, self.y, self.theta, self.crashed,
+                                        block, row, p.motor_noise, self._mm_per_unit,
+                                        p.wheel_base, p.radius, self._segs, new):
             raise self._too_fast()
-        dist = 0.5 * (vl + vr)
-        dth = (vr - vl) / p.wheel_base
-        row = self._noise_row() if p.motor_noise else None
-        if row is not None:
-            m = row[:, 2 * N_SENSORS:]
-            fx, fy, fth = 0.9 + 0.2 * m[:, 0], 0.9 + 0.2 * m[:, 1], 0.95 + 0.1 * m[:, 2]
-            dth = dth * fth
-        cm, sm = _cos_sin(self.theta + 0.5 * dth)
-        dx, dy = dist * cm, dist * sm
-        if row is not None:
-            dx, dy = dx * fx, dy * fy
-        moving = ~self.crashed
-        nx = np.where(moving, self.x + dx, self.x)
-        ny = np.where(moving, self.y + dy, self.y)
-        nth = np.where(moving, self.theta + dth, self.theta)
-        nth = np.remainder(nth + math.pi, 2.0 * math.pi) - math.pi
-        self._touched.clear()
-        for body, px, py in zip(self._bodies, nx.tolist(), ny.tolist()):
-            body.position = (px, py)
-        self.space.step(p.dt)
-        touched = np.zeros(self.n, bool)
-        for shape in self._touched:
-            touched[self._slot[shape]] = True
-        # a robot that touched a wall stays at its last free pose (the pose before this step)
-        self.x = np.where(touched, self.x, nx)
-        self.y = np.where(touched, self.y, ny)
-        self.theta = np.where(touched, self.theta, nth)
-        for i in np.flatnonzero(touched).tolist():
-            self._bodies[i].position = (float(self.x[i]), float(self.y[i]))
-        new = touched & moving
-        self.crashed |= new
-        self._cs = None
-        self._end_step()
+        self._steps_done(1)
         return new
 
     def move_by_sums(self, sums, interface, progress):
         """The robot side of a sample after the burst: ``(B, 2)`` channel sums -> motor
         commands (``interface.motor_commands``) -> ``move`` -> ``progress.update`` (a
-        ``ClockwiseProgress`` of these robots); one compiled call with the default caster.
+        ``ClockwiseProgress`` of these robots), in one kernel call.
 
         Returns ``(motors (B, 2) int64, done (B,) bool)``: done = crashed or lapped.
         """
         self._check()
-        if not self.compiled:
-            motors = interface.motor_commands(sums)
-            self.move(motors[:, 0], motors[:, 1])
-            progress.update(self.x, self.y)
-            return motors, self.crashed | progress.lap
         sums = np.asarray(sums)
         if sums.shape != (self.n, 2):
             raise InputError(f"channel sums must have shape ({self.n}, 2), not {sums.shape}")
@@ -381,16 +223,58 @@ class RobotBatch:
         motors = np.empty((self.n, 2), np.int64)
         done = np.empty(self.n, bool)
         block, row = self._noise_block()
-        if self._k.post_batch(np.ascontiguousarray(sums, np.int64), interface.params.motor_speed,
-                              motors, self.x, self.y, self.theta, self.crashed, block, row,
-                              p.motor_noise, self._mm_per_unit, p.wheel_base, p.radius, self._segs,
-                              progress.cx, progress.cy, progress._bearing, progress.total, done) < 0:
+        if self._kernels.post_batch(np.ascontiguousarray(sums, np.int64), interface.params.motor_speed,
+                                    motors, self.x, self.y, self.theta, self.crashed, block, row,
+                                    p.motor_noise, self._mm_per_unit, p.wheel_base, p.radius,
+                                    self._segs, progress.cx, progress.cy, progress.bearing,
+                                    progress.total, done) < 0:
             raise self._too_fast()
-        self._end_step()
+        self._steps_done(1)
         return motors, done
 
+    def run_samples(self, modules, parts, interface, progress, steps, n_max, far_drives=None):
+        """Up to ``n_max`` whole samples (``sense_drives``, a burst of ``steps`` steps,
+        ``move_by_sums``) in one compiled call (``host.robot.fused``), with ``modules``
+        (``DeviceModules`` on the engine) through ``parts``, their ``burst_parts()``;
+        ``far_drives`` ``(n_inputs,)``: the drives of a blinded robot (None: the sensors'
+        own).  Stops after the first sample in which a robot is done, and at the end of the
+        noise block.  Returns ``(samples, done (B,) bool)``."""
+        self._check()
+        if parts is None or not self.compiled:
+            raise InputError("run_samples needs the compiled robot loop and the engine device")
+        numbers, bufs, cur, head, tail = parts
+        if self._noisy:
+            n_max = min(n_max, NOISE_BLOCK - self._noise.block_row()[1])
+        sensors, input_sensor, input_ring, t0, t1, drive = interface.tables
+        n = self.n
+        values = np.empty((n, N_SENSORS), np.int64)
+        scaled = np.empty((n, sensors.size), np.int64)
+        drives = np.empty((n, input_sensor.size), np.int64)
+        blind = far_drives is not None
+        far = np.ascontiguousarray(far_drives if blind else np.zeros(input_sensor.size), np.int64)
+        drv = np.empty(n * input_sensor.size, np.int16)
+        out = np.empty((n, interface.config.n_channels), np.int64)
+        motors = np.empty((n, 2), np.int64)
+        done = np.zeros(n, bool)
+        p = self.params
+        block, row = self._noise_block()
+        k, cur = fused.sample_loop(numbers)(
+            n_max, steps, self.x, self.y, self.theta, self.crashed, block, row,
+            p.sensor_noise, p.motor_noise, self._rays, self._reach, self._segs, sensors,
+            input_sensor, input_ring, t0, t1, drive, blind, far, values, scaled, drives,
+            bufs, cur, head, tail, drv, out, interface.params.motor_speed, motors,
+            self._mm_per_unit, p.wheel_base, p.radius, progress.cx, progress.cy,
+            progress.bearing, progress.total, done)
+        if k < 0:
+            raise self._too_fast()
+        modules.bursts_done(cur, k, steps, drv.reshape(n, -1), out)
+        self._steps_done(k)
+        return k, done
+
+    # ------------------------------------------------------------------------------------
+
     def select(self, keep):
-        """A batch of only the kept robots (bool mask or indices); removes the others' bodies."""
+        """A batch of only the kept robots (bool mask or indices)."""
         self._check()
         keep = np.arange(self.n)[keep]
         new = object.__new__(RobotBatch)
@@ -398,16 +282,28 @@ class RobotBatch:
         new.x, new.y, new.theta = self.x[keep], self.y[keep], self.theta[keep]
         new.crashed = self.crashed[keep]
         new._noise = self._noise.select(keep)
-        new._cs = None
+        if not self.compiled:
+            new._kernels = self._kernels.select(keep)
         self._stale = True
-        if self.compiled:
-            return new
-        kept = set(keep.tolist())
-        for i, body in enumerate(self._bodies):
-            if i not in kept:
-                self.space.remove(body, *body.shapes)
-        new._bodies = [self._bodies[i] for i in keep.tolist()]
-        new._slot = {next(iter(b.shapes)): j for j, b in enumerate(new._bodies)}
-        new._touched = []
-        new.space.on_collision(_ROBOT_TYPE, _WALL_TYPE, begin=new._on_touch)
         return new
+
+    def _check(self):
+        if self._stale:
+            raise RuntimeError("this RobotBatch was replaced by select(); use the batch it returned")
+
+    def _noise_block(self):
+        """``(block, row)`` of the present step for the kernels (an empty block when all
+        noise is off)."""
+        if not self._noisy:
+            return _NO_NOISE, 0
+        return self._noise.block_row()
+
+    def _steps_done(self, k):
+        """``k`` control steps were run: the noise moves on by as many rows."""
+        if self._noisy:
+            self._noise.row += k
+        self.steps += k
+
+    def _too_fast(self):
+        return InputError("a wheel moves more than the robot's radius in one control step; "
+                          "lower speed_unit or dt (the crash test would miss walls)")

@@ -1,5 +1,6 @@
-"""Whole samples in one compiled call (``host.robot.fused``) against the sample-by-sample
-loop on the golden model and the numpy/pymunk robot loop."""
+"""Whole samples in one compiled call (``host.robot.fused``, through
+``RobotBatch.run_samples``) against the sample-by-sample loop on the golden model and the
+reference robot kernels."""
 
 import dataclasses
 import os
@@ -12,7 +13,6 @@ import pytest
 from machine import random_chromosomes
 from machine.errors import InputError
 from host.device import DeviceBackend
-from host.robot import fused
 from host.robot.episode import EpisodeParams, evaluate
 from host.robot.fitness import ClockwiseProgress
 from host.robot.interface import BrainInterface, InterfaceParams
@@ -40,13 +40,13 @@ def population():
 def calls(monkeypatch):
     """Counts the compiled multi-sample calls (so a test knows the fused path ran)."""
     log = []
-    real = fused.run_samples
+    real = RobotBatch.run_samples
 
     def counted(*a, **k):
         n, done = real(*a, **k)
         log.append(n)
         return n, done
-    monkeypatch.setattr("host.robot.episode.run_samples", counted)
+    monkeypatch.setattr(RobotBatch, "run_samples", counted)
     return log
 
 
@@ -112,7 +112,7 @@ def test_the_device_accounts_for_every_burst_as_signal_and_read_outputs(populati
         return modules, robots, ClockwiseProgress(world.centre, robots.x, robots.y)
 
     m1, r1, p1 = setup()
-    n, done = fused.run_samples(r1, m1, m1.burst_parts(), iface, p1, steps, 20)
+    n, done = r1.run_samples(m1, m1.burst_parts(), iface, p1, steps, 20)
     m2, r2, p2 = setup()
     for _ in range(n):
         _, drives, _ = r2.sense_drives(iface)
@@ -141,8 +141,8 @@ def test_run_samples_refuses_a_device_without_a_compiled_burst(population):
     modules = DeviceBackend("emulator").grow(iface.config, population[:2])
     robots = RobotBatch(world, [0, 1])
     with pytest.raises(InputError, match="engine device"):
-        fused.run_samples(robots, modules, modules.burst_parts(), iface, ClockwiseProgress(world.centre, robots.x, robots.y),
-                          16, 5)
+        robots.run_samples(modules, modules.burst_parts(), iface,
+                           ClockwiseProgress(world.centre, robots.x, robots.y), 16, 5)
 
 
 _CACHE_SCRIPT = r"""

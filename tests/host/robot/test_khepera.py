@@ -244,3 +244,30 @@ def test_robot_params_validate_and_round_trip():
             RobotParams(**bad)
     with pytest.raises(ConfigError, match="colour"):
         RobotParams.from_dict({"colour": 1})
+
+
+@pytest.mark.parametrize("caster", CASTERS)
+def test_each_step_takes_the_next_row_of_the_robots_own_noise_stream(caster):
+    """Robots standing still (commands 0: motor noise moves nothing) near a wall read
+    Michel's noise of row k of their own stream at step k, across noise blocks."""
+    from host.robot.khepera import NOISE_BLOCK
+    from host.robot.reference import michel_noise
+    from host.robot.sensors import NOISE_COLUMNS, LOW_COLUMN, N_SENSORS
+    world = open_world(wall_x=1060)
+    poses = [(1000, 1500, 0.0), (1010, 1400, 0.3)]
+    seeds = [5, 77]
+    clean = RobotBatch(world, seeds, RobotParams(sensor_noise=False, motor_noise=False, caster=caster),
+                       poses=poses).sense()
+    assert (clean > 100).any()
+    r = RobotBatch(world, seeds, RobotParams(caster=caster), poses=poses)
+    steps = 2 * NOISE_BLOCK + 5
+    got = []
+    for _ in range(steps):
+        got.append(r.sense())
+        r.move(np.zeros(2), np.zeros(2))
+    assert r.steps == steps and (r.x == [1000, 1010]).all()
+    for i, s in enumerate(seeds):
+        g = np.random.default_rng(s)
+        rows = np.concatenate([g.random((NOISE_BLOCK, NOISE_COLUMNS)) for _ in range(3)])[:steps]
+        want = michel_noise(clean[i][None], rows[:, :N_SENSORS], rows[:, LOW_COLUMN:LOW_COLUMN + N_SENSORS])
+        assert (np.array([v[i] for v in got]) == want).all()

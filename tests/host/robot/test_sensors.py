@@ -1,14 +1,15 @@
-"""The IR model: Michel's table at known distances and angles, the noise, and the numpy
-ray caster against pymunk's segment queries."""
+"""The IR model (host.robot.sensors) as the robot batch reads it: Michel's table at known
+distances and angles, the noise, and the ray table."""
 
 import math
 
 import numpy as np
 import pytest
 
-from host.robot.khepera import RobotBatch, RobotParams, build_space, RAY_FILTER
-from host.robot.sensors import (IRSensors, NumpyRayCaster, PymunkRayCaster, SENSOR_LAYOUT, SIDE_RAY_DEG, michel_noise, tabled_value, CENTRE_DEPTHS, SIDE_DEPTHS)
-from host.robot.world import World, default_world
+from host.robot.khepera import CASTERS, RobotBatch, RobotParams
+from host.robot.sensors import (N_SENSORS, RAYS_PER_SENSOR, SENSOR_LAYOUT, SIDE_RAY_DEG,
+                                ray_table)
+from host.robot.world import World
 
 QUIET = RobotParams(sensor_noise=False, motor_noise=False)
 NOISY = RobotParams(sensor_noise=True, motor_noise=False)
@@ -100,63 +101,33 @@ def test_noise_stays_within_ten_percent_and_low_readings_are_random():
     assert set(close) == {1023}                           # above 1022: exactly 1023
 
 
-def test_michel_noise_extremes():
-    sums = np.array([0, 6, 7, 100, 1000, 1023, 2000])
-    lo = michel_noise(sums, np.zeros(7), np.zeros(7))
-    hi = michel_noise(sums, np.full(7, 1 - 1e-12), np.full(7, 1 - 1e-12))
-    assert lo.tolist() == [0, 0, 6, 90, 900, 1023, 1023]
-    assert hi.tolist() == [6, 6, 7, 109, 1023, 1023, 1023]
-
-
-def test_tabled_value_boundaries_are_inclusive():
-    d = np.array(CENTRE_DEPTHS + (58.0001, np.inf))
-    assert tabled_value(d, CENTRE_DEPTHS, [900, 750, 650, 160, 40]).tolist() == [900, 750, 650, 160, 40, 0, 0]
-    assert tabled_value(np.array(SIDE_DEPTHS), SIDE_DEPTHS, [1023, 800, 600, 400, 60]).tolist() == \
-        [1023, 800, 600, 400, 60]
-
-
-def _free_poses(world, n, rng):
-    out = []
-    while len(out) < n:
-        x, y = rng.uniform(0, 1000, 2)
-        if world.is_free(x, y):
-            out.append((x, y, rng.uniform(-math.pi, math.pi)))
-    return np.array(out)
-
-
-def test_numpy_caster_agrees_with_pymunk_segment_queries():
-    world = default_world()
-    rng = np.random.default_rng(3)
-    poses = _free_poses(world, 150, rng)
-    # also robots pressed against walls and obstacle corners, where the rays matter most
-    near = []
-    while len(near) < 150:
-        x, y = rng.uniform(0, 1000, 2)
-        if world.is_free(x, y) and world.clearance(x, y) < 45:
-            near.append((x, y, rng.uniform(-math.pi, math.pi)))
-    poses = np.vstack([poses, near])
-    x, y, th = poses.T
-    c, s = np.cos(th), np.sin(th)
-    fast = IRSensors(NumpyRayCaster(world.segments))
-    ref = IRSensors(PymunkRayCaster(build_space(world), RAY_FILTER))
-    df, dr = fast.ray_depths(x, y, c, s), ref.ray_depths(x, y, c, s)
-    assert (np.isinf(df) == np.isinf(dr)).all()
-    fin = np.isfinite(df)
-    assert fin.sum() > 500                              # the comparison is not vacuous
-    np.testing.assert_allclose(df[fin], dr[fin], rtol=0, atol=1e-7)
-    assert (fast.read(x, y, c, s) == ref.read(x, y, c, s)).all()
-
-
-def test_the_pymunk_caster_gives_the_same_robot_readings():
-    world = default_world()
-    poses = _free_poses(world, 20, np.random.default_rng(5))
-    a = RobotBatch(world, range(20), RobotParams(caster="numpy"), poses=poses).sense()
-    b = RobotBatch(world, range(20), RobotParams(caster="pymunk"), poses=poses).sense()
-    assert (a == b).all()
-
-
 def test_robots_do_not_see_each_other():
     world = wall_world(3900)
     poses = [(1000, 1000, 0.0), (1040, 1000, math.pi)]      # facing each other, 40 mm apart
     r = RobotBatch(world, [0, 1], QUIET, poses=poses)
     assert (r.sense() == 0).all()
+
+
+def test_the_ray_table():
+    rays, reach = ray_table()
+    assert rays.shape == (6, N_SENSORS * RAYS_PER_SENSOR) and rays.flags.c_contiguous
+    sx, sy, rdx, rdy, fwd, length = rays
+    np.testing.assert_allclose(np.hypot(rdx, rdy), 1.0, rtol=0, atol=1e-15)
+    for q, (x, y, a) in enumerate(SENSOR_LAYOUT):
+        c = RAYS_PER_SENSOR * q
+        assert (sx[c:c + 3] == x).all() and (sy[c:c + 3] == y).all()
+        assert math.degrees(math.atan2(rdy[c], rdx[c])) == pytest.approx(a)
+        assert fwd[c] == 1.0 and fwd[c + 1] == fwd[c + 2] == pytest.approx(math.cos(math.radians(30)))
+        assert length[c] == pytest.approx(58.0) and length[c + 1] == pytest.approx(40 / math.cos(math.radians(30)))
+    assert reach > np.hypot(sx, sy).max() + length.max()
+    with pytest.raises(ValueError):
+        ray_table(60)
+
+
+@pytest.mark.parametrize("caster", CASTERS)
+def test_every_caster_reads_the_table(caster):
+    p = RobotParams(sensor_noise=False, motor_noise=False, caster=caster)
+    for depth in (6, 23, 43, 70):
+        expected = min(1023, lookup(depth, CENTRE) + 2 * lookup(depth, SIDE))
+        assert robot_facing_wall(3, depth, params=p).sense()[0][3] == expected
+

@@ -1,4 +1,5 @@
-"""The compiled robot loop (host.robot.kernels) against the numpy/pymunk reference.
+"""The compiled robot kernels (host.robot.kernels) against the numpy/pymunk reference
+(host.robot.reference).
 
 Tolerance: none.  The kernels do the reference's float operations in the same order, so
 poses, sensor values, fitness and crash decisions are compared with ``==`` (bit for bit);
@@ -20,8 +21,9 @@ from host.robot import kernels
 from host.robot.episode import EpisodeParams, evaluate
 from host.robot.fitness import ClockwiseProgress
 from host.robot.interface import BrainInterface, InterfaceParams
-from host.robot.khepera import RobotBatch, RobotParams, build_space, RAY_FILTER
-from host.robot.sensors import CompiledRayCaster, IRSensors, NumpyRayCaster, PymunkRayCaster
+from host.robot.khepera import RobotBatch, RobotParams
+from host.robot.reference import (CompiledRayCaster, IRSensors, NumpyRayCaster, PymunkRayCaster,
+                                  RAY_FILTER, ReferenceKernels, build_space)
 from host.robot.world import World, default_world, load_world
 from machine import random_chromosomes
 
@@ -265,20 +267,32 @@ def test_disabled_jit_runs_the_same_code_to_the_same_bits():
 def test_the_numba_cache_lives_in_the_user_cache_folder(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["XDG_CACHE_HOME"] = str(tmp_path)
-    r = subprocess.run([sys.executable, "-c", "import host.robot.jit, numba; print(numba.config.CACHE_DIR)"],
+    r = subprocess.run([sys.executable, "-c", "import host.robot.kernels, numba; print(numba.config.CACHE_DIR)"],
                        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == str(tmp_path / "cbm-toolkit" / "numba")
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "mine")        # an explicit choice is kept
-    r = subprocess.run([sys.executable, "-c", "import host.robot.jit, numba; print(numba.config.CACHE_DIR)"],
+    r = subprocess.run([sys.executable, "-c", "import host.robot.kernels, numba; print(numba.config.CACHE_DIR)"],
                        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert r.stdout.strip() == str(tmp_path / "mine")
 
 
-def test_kernels_import_numba_only_through_jit():
+def test_the_robot_kernels_import_numba_only_through_engine_jit():
+    """The cache set-up is written once (engine.jit); the robot's compiled modules use it."""
+    import host.robot.fused as f
     import host.robot.kernels as k
-    src = open(k.__file__).read()
-    assert "import numba" not in src and "from .jit import njit" in src
+    for mod in (k, f):
+        src = open(mod.__file__).read()
+        assert "import numba" not in src and "from engine.jit import njit" in src, mod.__name__
+
+
+def test_the_batch_runs_on_the_compiled_kernels_or_the_reference():
+    world = load_world("square")
+    assert RobotBatch(world, [0]).compiled
+    for c in ("numpy", "pymunk"):
+        rb = RobotBatch(world, [0, 1], RobotParams(caster=c))
+        assert not rb.compiled and isinstance(rb._kernels, ReferenceKernels)
+        assert isinstance(rb._kernels.caster, NumpyRayCaster if c == "numpy" else PymunkRayCaster)
 
 
 @pytest.mark.slow
