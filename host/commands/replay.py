@@ -16,7 +16,7 @@ from machine.files import check_output_folder, read_json
 from host.robot.interface import BrainInterface
 from host.device import check_device, get_backend
 from host.robot.episode import EpisodeParams
-from host.robot.record import FILES, replay
+from host.plots.record import FILES, replay
 from host.robot.world import DEFAULT_WORLD, load_world, world_names
 
 

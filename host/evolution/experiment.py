@@ -421,7 +421,7 @@ def run_result(rf: RunFolder, rows=None):
 def finish(rf: RunFolder, config: EvolutionConfig, device="engine", lanes=None):
     """The end-of-run files: fitness.png, and best.json and the replay of the run's champion."""
     from host.plots.figures import plot_fitness
-    from host.robot.record import FILES, replay
+    from host.plots.record import FILES, replay
     rows = rf.read_stats()
     g, k, info, chrom = run_result(rf, rows)
     plot_fitness(rows, rf.file("fitness.png"), title=f"seed {config.seed}, population {config.ga.population}")

@@ -215,7 +215,7 @@ def test_figures_and_chromosomes_are_written_atomically(tmp_path):
 def test_replay_files_are_written_atomically(chromosome, tmp_path, capsys):
     made, n = _points_per_file(tmp_path, lambda: cbm(["replay", chromosome, "--samples", "20",
                                                       "--out", str(tmp_path / "o")]))
-    from host.robot.record import FILES
+    from host.plots.record import FILES
     assert sorted(made) == sorted(f"o/{f}" for f in FILES) and "o/trace.json" in made
     assert n == 2 * len(made)
 

@@ -9,13 +9,13 @@ import os
 
 import numpy as np
 
-from .episode import EpisodeParams, TrialResult, evaluate
-from .trials import start_pose, trial_seed
+from host.robot.episode import EpisodeParams, TrialResult, evaluate
 from host.robot.interface import BrainInterface
-from host.plots.animation import write_replay_gif
-from host.plots.figures import plot_activations, plot_module
-from host.plots.trials import plot_trials
+from host.robot.trials import start_pose, trial_seed
 from machine.files import write_json
+from .animation import write_replay_gif
+from .figures import plot_activations, plot_module
+from .trials import plot_trials
 
 __all__ = ["replay", "FILES", "TRACE_FORMAT", "TRACE_VERSION"]
 
