@@ -118,7 +118,8 @@ def test_the_ray_table():
         assert (sx[c:c + 3] == x).all() and (sy[c:c + 3] == y).all()
         assert math.degrees(math.atan2(rdy[c], rdx[c])) == pytest.approx(a)
         assert fwd[c] == 1.0 and fwd[c + 1] == fwd[c + 2] == pytest.approx(math.cos(math.radians(30)))
-        assert length[c] == pytest.approx(58.0) and length[c + 1] == pytest.approx(40 / math.cos(math.radians(30)))
+        assert length[c] == pytest.approx(58.0)
+        assert length[c + 1] == length[c + 2] == pytest.approx(40 / math.cos(math.radians(30)))
     assert reach > np.hypot(sx, sy).max() + length.max()
     with pytest.raises(ValueError):
         ray_table(60)
