@@ -27,6 +27,7 @@ from host.evolution.experiment import EvolutionConfig  # noqa: E402
 from host.robot.interface import InterfaceParams  # noqa: E402
 from machine.errors import ConfigError  # noqa: E402
 from host.robot.episode import evaluate_trials  # noqa: E402
+from host.device import get_backend  # noqa: E402
 from machine.chromosome import random_chromosomes  # noqa: E402
 
 
@@ -34,8 +35,8 @@ def measure(cfg, p, population, seed):
     """Generation-0 figures of ``population`` random chromosomes at seed probability ``p``."""
     pop = random_chromosomes(cfg.machine_config, population, seed, seed_probability=p)
     idx = range(population)
-    sighted = evaluate_trials(pop, cfg.world, cfg.episode, cfg.seed, 0, idx)
-    blind = evaluate_trials(pop, cfg.world, cfg.episode, cfg.seed, 0, idx, blind=True)
+    sighted = evaluate_trials(pop, cfg.world, cfg.episode, cfg.seed, 0, idx, backend=get_backend("engine"))
+    blind = evaluate_trials(pop, cfg.world, cfg.episode, cfg.seed, 0, idx, blind=True, backend=get_backend("engine"))
     f = sighted.fitness
     return {"p": p, "neurons_mean": round(float(sighted.neurons.mean()), 1),
             "fitness_mean": round(float(f.mean()), 4), "fitness_best": round(float(f.max()), 3),

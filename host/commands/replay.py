@@ -17,7 +17,7 @@ from host.robot.interface import BrainInterface
 from host.device import get_backend, probe_device
 from host.commands.options import add_lanes_option, device_from_args
 from host.robot.episode import EpisodeParams
-from host.robot.record import FILES, replay
+from host.plots.record import FILES, replay
 from host.robot.world import DEFAULT_WORLD, load_world, world_names
 from host.evolution.runfolder import CONFIG_FILE_BYTES
 

@@ -1,7 +1,7 @@
 """An animated replay of one robot run (``replay.gif``): the robot in its world, its eight
 IR sensor rays coloured by what they read, the path so far and the two wheel commands.
 
-The world is drawn once with matplotlib (the figures' own ``_draw_world``); every frame is
+The world is drawn once with matplotlib (the figures' own ``draw_world``); every frame is
 then drawn over that picture with Pillow, using the axes' data-to-pixel transform, which is
 some hundred times faster than re-rendering a matplotlib figure per frame.  Long runs are
 shown in at most ``max_frames`` frames (every k-th sample).  The GIF is built in memory and
@@ -15,14 +15,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt                          # noqa: E402
-import numpy as np                                       # noqa: E402
 from PIL import Image, ImageDraw                         # noqa: E402
 
 from host.robot.sensors import CENTRE_DEPTHS, SENSOR_LAYOUT  # noqa: E402
 from host.robot.world import ROBOT_RADIUS_MM  # noqa: E402
 from machine.files import write_atomic  # noqa: E402
 
-from .figures import _draw_world  # noqa: E402
+from .figures import draw_world  # noqa: E402
 
 __all__ = ["write_replay_gif"]
 
@@ -41,7 +40,7 @@ def _background(world, px=420):
     """The world as an RGB image and a function mapping world mm to its pixels."""
     fig = plt.figure(figsize=(px / 100, px / 100), dpi=100)
     ax = fig.add_axes([0.02, 0.02, 0.96, 0.96])
-    _draw_world(ax, world)
+    draw_world(ax, world)
     W, H = world.size
     ax.set_xlim(0, W)
     ax.set_ylim(0, H)

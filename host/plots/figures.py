@@ -21,6 +21,7 @@ from machine.errors import ConfigError  # noqa: E402
 from machine.files import check_output_file, write_atomic  # noqa: E402
 
 __all__ = ["plot_trajectory", "plot_activations", "plot_fitness", "plot_module", "check_figure_path",
+           "draw_world", "world_axes", "save_figure",
            "FIGURE_FORMATS"]
 
 #: the image formats a figure can be written in (by file name extension)
@@ -42,7 +43,7 @@ def check_figure_path(path, what="figure"):
     return check_output_file(path, what, error=ConfigError)
 
 
-def _save(fig, path, dpi):
+def save_figure(fig, path, dpi):
     """Draw ``fig`` into memory and write it to ``path`` atomically; closes the figure."""
     buf = io.BytesIO()
     try:
@@ -52,7 +53,8 @@ def _save(fig, path, dpi):
     write_atomic(path, buf.getvalue())
 
 
-def _draw_world(ax, world):
+def draw_world(ax, world):
+    """The world's boundary, obstacles and centre (O) on ``ax``."""
     bx = [p[0] for p in world.boundary] + [world.boundary[0][0]]
     by = [p[1] for p in world.boundary] + [world.boundary[0][1]]
     ax.plot(bx, by, color="black", lw=2)
@@ -66,7 +68,7 @@ def _draw_world(ax, world):
     ax.annotate("O", world.centre, textcoords="offset points", xytext=(5, 5))
 
 
-def _world_axes(ax, world):
+def world_axes(ax, world):
     """The world's extent (with a 2 % margin), equal scales, axes in millimetres."""
     W, H = world.size
     ax.set_xlim(-0.02 * W, 1.02 * W)
@@ -79,7 +81,7 @@ def _world_axes(ax, world):
 def plot_trajectory(world, trace, path, lap=False, crashed=False, fitness=None):
     """Write the world, the robot's path, its start, and a crash or lap mark to ``path``."""
     fig, ax = plt.subplots(figsize=(6, 6))
-    _draw_world(ax, world)
+    draw_world(ax, world)
     xs, ys = trace.poses[:, 0], trace.poses[:, 1]
     ax.plot(xs, ys, color="tab:blue", lw=1.2, label="path")
     sx, sy, sh = trace.poses[0]
@@ -95,7 +97,7 @@ def plot_trajectory(world, trace, path, lap=False, crashed=False, fitness=None):
     else:
         ax.plot([ex], [ey], "s", color="tab:blue", ms=6, label="end")
     ax.add_patch(Circle((ex, ey), ROBOT_RADIUS_MM, fill=False, color="tab:blue", lw=1))
-    _world_axes(ax, world)
+    world_axes(ax, world)
     n = trace.sensors.shape[0]
     title = f"{world.name}: {n} samples"
     if fitness is not None:
@@ -104,7 +106,7 @@ def plot_trajectory(world, trace, path, lap=False, crashed=False, fitness=None):
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    _save(fig, path, dpi=110)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_activations(trace, path):
@@ -126,7 +128,7 @@ def plot_activations(trace, path):
     axes[-1].set_xlabel("sensor sample")
     axes[0].set_title("input activations (scaled sensor values, 32 = far) and wheel speeds")
     fig.tight_layout()
-    _save(fig, path, dpi=110)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_fitness(rows, path, title=None):
@@ -161,7 +163,7 @@ def plot_fitness(rows, path, title=None):
         ax.set_title(title)
     ax.legend(loc="upper left")
     fig.tight_layout()
-    _save(fig, path, dpi=100)
+    save_figure(fig, path, dpi=100)
 
 
 _TYPE_COLOURS = ("white", "tab:red", "tab:blue", "tab:green")     # blank, neuron, axon, dendrite
@@ -206,4 +208,4 @@ def plot_module(phenotype, size, path, title=None, b=0):
                loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(title or f"{X}x{Y}x{Z} module (x right, y up; gate lines show axon direction)", fontsize=9)
     fig.tight_layout(rect=(0, 0.06, 1, 0.95))
-    _save(fig, path, dpi=100)
+    save_figure(fig, path, dpi=100)

@@ -12,7 +12,7 @@ from matplotlib.patches import Circle              # noqa: E402
 
 from host.robot.world import ROBOT_RADIUS_MM  # noqa: E402
 
-from .figures import _draw_world, _save, _world_axes  # noqa: E402
+from .figures import draw_world, save_figure, world_axes  # noqa: E402
 
 __all__ = ["plot_trials"]
 
@@ -20,7 +20,7 @@ __all__ = ["plot_trials"]
 def plot_trials(world, trials, path, fitness=None):
     """``trials``: ``(trace, lap, crashed, fitness)`` per trial; writes ``path``."""
     fig, ax = plt.subplots(figsize=(6, 6))
-    _draw_world(ax, world)
+    draw_world(ax, world)
     colours = plt.get_cmap("tab10")
     for k, (trace, lap, crashed, fit) in enumerate(trials):
         c = colours(k % 10)
@@ -38,7 +38,7 @@ def plot_trials(world, trials, path, fitness=None):
             ax.plot([ex], [ey], "*", color="gold", mec="black", ms=14)
         else:
             ax.plot([ex], [ey], "s", color=c, ms=5)
-    _world_axes(ax, world)
+    world_axes(ax, world)
     laps = sum(1 for _, lap, _, _ in trials if lap)
     title = f"{world.name}: {len(trials)} trials, {laps} laps"
     if fitness is not None:
@@ -46,4 +46,4 @@ def plot_trials(world, trials, path, fitness=None):
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=7)
     fig.tight_layout()
-    _save(fig, path, dpi=110)
+    save_figure(fig, path, dpi=110)

@@ -18,15 +18,18 @@ from gateware_check import chromosomes_for
 IFACE = InterfaceParams(size=(5, 5, 5), region_sizes=(1, 2, 3), burst_steps=8)
 PARAMS = EpisodeParams(interface=IFACE, max_samples=200)
 
+#: the compiled engine, the CoDi back end of these evaluations
+ENGINE = DeviceBackend("engine")
+
 
 def test_the_robot_run_on_module_arrays_is_the_emulators():
     cfg = BrainInterface(IFACE).config
     pop = random_chromosomes(cfg, 40, np.random.default_rng(0), seed_probability=0.15)
-    ref = evaluate(pop, None, range(40), PARAMS)
+    ref = evaluate(pop, None, range(40), PARAMS, backend=ENGINE)
     moved = np.hypot(ref.final_pose[:, 0] - 500, ref.final_pose[:, 1] - 150) > 20
     pick = [int(i) for i in np.flatnonzero(moved)][:3]
     assert len(pick) == 3
-    want = evaluate(pop[pick], None, pick, PARAMS, trace_robot=0)
+    want = evaluate(pop[pick], None, pick, PARAMS, trace_robot=0, backend=ENGINE)
     got = evaluate(pop[pick], None, pick, PARAMS, trace_robot=0,
                    backend=DeviceBackend("verilator", modules_per_chip=2))   # chips of 2 + 1
     assert np.array_equal(want.fitness, got.fitness) and np.array_equal(want.samples, got.samples)

@@ -16,6 +16,9 @@ from host.robot.episode import EpisodeParams, evaluate
 IFACE = InterfaceParams(size=(5, 5, 5), region_sizes=(1, 2, 3), burst_steps=8, neuron_activity="fired")
 PARAMS = EpisodeParams(interface=IFACE, max_samples=300)
 
+#: the compiled engine, the CoDi back end of these evaluations
+ENGINE = DeviceBackend("engine")
+
 
 @pytest.fixture(scope="module")
 def population():
@@ -25,7 +28,7 @@ def population():
 
 @pytest.fixture(scope="module")
 def emulator_runs(population):
-    return evaluate(population, None, range(40), PARAMS)
+    return evaluate(population, None, range(40), PARAMS, backend=ENGINE)
 
 
 def _movers(runs, n):
@@ -46,7 +49,7 @@ def test_verilator_gives_the_emulator_run(population, emulator_runs):
     pick = _movers(emulator_runs, 3)
     assert len(pick) == 3
     seeds = pick
-    want = evaluate(population[pick], None, seeds, PARAMS, trace_robot=0)
+    want = evaluate(population[pick], None, seeds, PARAMS, trace_robot=0, backend=ENGINE)
     got = evaluate(population[pick], None, seeds, PARAMS, backend=DeviceBackend("verilator"), trace_robot=0)
     _same(want, got)
     assert want.samples.sum() >= 300           # a few hundred control steps compared
@@ -56,7 +59,7 @@ def test_gateware_simulation_gives_the_emulator_run(population, emulator_runs):
     # the slowest back end: one robot that moves and stops (crash) early
     moved = _movers(emulator_runs, 40)
     i = min(moved, key=lambda k: emulator_runs.samples[k] if emulator_runs.samples[k] >= 40 else 10 ** 9)
-    want = evaluate(population[[i]], None, [i], PARAMS, trace_robot=0)
+    want = evaluate(population[[i]], None, [i], PARAMS, trace_robot=0, backend=ENGINE)
     got = evaluate(population[[i]], None, [i], PARAMS, backend=DeviceBackend("sim", lanes=5), trace_robot=0)
     _same(want, got)
     assert want.samples[0] >= 40

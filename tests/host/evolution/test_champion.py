@@ -17,6 +17,10 @@ from host.robot.episode import EpisodeParams, evaluate_trials
 from host.robot.interface import InterfaceParams
 from host.robot.trials import TrialParams
 from machine.errors import ConfigError
+from host.device import DeviceBackend
+
+#: the compiled engine, the CoDi back end of these evaluations
+ENGINE = DeviceBackend("engine")
 
 
 def test_candidates_are_the_best_by_fitness_ties_in_index_order():
@@ -72,11 +76,11 @@ def test_generation_0s_champion_recomputed_from_its_population(run):
     trials evaluated here one individual at a time give the recorded champion."""
     cfg, out = run
     pop = initial_population(cfg.machine_config, cfg.ga, cfg.seed)
-    fitness = [float(evaluate_trials(pop[i][None], cfg.world, cfg.episode, cfg.seed, 0, [i]).fitness[0])
+    fitness = [float(evaluate_trials(pop[i][None], cfg.world, cfg.episode, cfg.seed, 0, [i], backend=ENGINE).fitness[0])
                for i in range(len(pop))]
     order = sorted(range(len(pop)), key=lambda i: (-fitness[i], i))[:CANDIDATES]
     val = {i: float(evaluate_trials(pop[i][None], cfg.world, cfg.episode, cfg.seed, 0, [i],
-                                    trials=VALIDATION_TRIALS, first_trial=VALIDATION_TRIAL).fitness[0])
+                                    trials=VALIDATION_TRIALS, first_trial=VALIDATION_TRIAL, backend=ENGINE).fitness[0])
            for i in order}
     best = max(order, key=lambda i: (val[i], -order.index(i)))
     row = json.loads((out / "stats.jsonl").read_text().splitlines()[0])
@@ -85,7 +89,7 @@ def test_generation_0s_champion_recomputed_from_its_population(run):
     chrom = Chromosome.load(out / "champions" / "gen_0000.json")
     assert np.array_equal(chrom.segments, pop[best])
     fresh = evaluate_trials(pop[best][None], cfg.world, cfg.episode, cfg.seed, 0, [best],
-                            trials=SENSING_TRIALS, first_trial=FRESH_TRIAL)
+                            trials=SENSING_TRIALS, first_trial=FRESH_TRIAL, backend=ENGINE)
     assert row["champion_laps_sighted"] == float(fresh.lap_rate[0])
 
 

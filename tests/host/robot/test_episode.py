@@ -19,6 +19,9 @@ QUIET = RobotParams(sensor_noise=False, motor_noise=False)
 MM = QUIET.speed_unit * QUIET.dt
 STEP = 5 * MM
 
+#: the compiled engine, the CoDi back end of these evaluations
+ENGINE = DeviceBackend("engine")
+
 
 def blank_modules(n):
     """What a stand-in back end reports of its grown modules: blank, no neurons."""
@@ -132,17 +135,17 @@ def test_with_the_emulator_a_robot_depends_only_on_its_chromosome_and_seed(popul
     p = EpisodeParams(max_samples=120)
     seeds = [11, 12, 13, 14, 15, 16, 17, 18]
     world = default_world()
-    together = evaluate(population, world, seeds, p)
+    together = evaluate(population, world, seeds, p, backend=ENGINE)
     sx, sy, _ = world.start
     moved = np.hypot(together.final_pose[:, 0] - sx, together.final_pose[:, 1] - sy) > 10
     assert moved.any() and not moved.all()           # the comparison is not vacuous
     order = np.array([5, 2, 7, 0, 3, 6, 1, 4])
-    shuffled = evaluate(population[order], world, [seeds[i] for i in order], p)
+    shuffled = evaluate(population[order], world, [seeds[i] for i in order], p, backend=ENGINE)
     for name in ("fitness", "samples", "crashed", "lap", "final_pose", "growth_ticks"):
         a, b = getattr(together, name), getattr(shuffled, name)
         assert (a[order] == b).all(), name
     for i in (0, 3, 6):
-        alone = evaluate(population[i:i + 1], world, [seeds[i]], p)
+        alone = evaluate(population[i:i + 1], world, [seeds[i]], p, backend=ENGINE)
         assert alone.fitness[0] == together.fitness[i]
         assert (alone.final_pose[0] == together.final_pose[i]).all()
         assert alone.samples[0] == together.samples[i]
@@ -150,8 +153,8 @@ def test_with_the_emulator_a_robot_depends_only_on_its_chromosome_and_seed(popul
 
 def test_same_seed_same_result_and_tracing_changes_nothing(population):
     p = EpisodeParams(max_samples=80)
-    a = evaluate(population, None, range(8), p)
-    b = evaluate(population, None, range(8), p, trace_robot=3)
+    a = evaluate(population, None, range(8), p, backend=ENGINE)
+    b = evaluate(population, None, range(8), p, trace_robot=3, backend=ENGINE)
     assert (a.fitness == b.fitness).all() and (a.final_pose == b.final_pose).all()
     assert b.trace.robot == 3 and b.trace.sensors.shape[0] == b.samples[3]
     assert (b.trace.poses[-1] == b.final_pose[3]).all()
@@ -171,21 +174,21 @@ def test_episode_params_validate_and_round_trip():
 
 def test_bad_calls_are_refused(population):
     with pytest.raises(InputError, match="seed"):
-        evaluate(population, None, [1, 2])
+        evaluate(population, None, [1, 2], backend=ENGINE)
     with pytest.raises(ChromosomeError):
-        evaluate(np.zeros((2, 100), np.uint16), None, [1, 2])
+        evaluate(np.zeros((2, 100), np.uint16), None, [1, 2], backend=ENGINE)
     with pytest.raises(InputError, match="trace_robot"):
-        evaluate(population, None, range(8), trace_robot=8)
+        evaluate(population, None, range(8), trace_robot=8, backend=ENGINE)
 
 
 def test_an_empty_population_gives_empty_results():
-    r = evaluate(blank(0), None, [])
+    r = evaluate(blank(0), None, [], backend=ENGINE)
     assert r.fitness.shape == (0,) and r.samples.shape == (0,)
 
 
 def test_the_default_backend_is_the_emulator(population):
     p = EpisodeParams(max_samples=30)
-    a = evaluate(population[:2], None, [1, 2], p)
+    a = evaluate(population[:2], None, [1, 2], p, backend=ENGINE)
     b = evaluate(population[:2], None, [1, 2], p, backend=DeviceBackend("emulator"))
     assert (a.final_pose == b.final_pose).all()
 
@@ -207,8 +210,8 @@ def test_start_poses_replace_the_worlds_start():
                                                           "heading_deg": math.degrees(pose[2])}})
     p = EpisodeParams(max_samples=200)
     segs = random_chromosomes(BrainInterface().config, 1, np.random.default_rng(5), seed_probability=0.1)
-    a = evaluate(segs, world, [4], p, poses=[pose], trace_robot=0)
-    b = evaluate(segs, moved, [4], p, trace_robot=0)
+    a = evaluate(segs, world, [4], p, poses=[pose], trace_robot=0, backend=ENGINE)
+    b = evaluate(segs, moved, [4], p, trace_robot=0, backend=ENGINE)
     assert np.allclose(a.trace.poses[0], pose) and np.array_equal(a.trace.poses, b.trace.poses)
     assert a.fitness[0] == b.fitness[0] and a.samples[0] == b.samples[0]
 
@@ -219,18 +222,18 @@ def test_trials_score_each_individual_by_its_own_poses_and_seeds_only():
     p = EpisodeParams(max_samples=150, trials=TrialParams(trials=3))
     segs = random_chromosomes(BrainInterface().config, 4, np.random.default_rng(9), seed_probability=0.1)
     world = default_world()
-    all4 = evaluate_trials(segs, world, p, 5, 2, [10, 11, 12, 13])
-    two = evaluate_trials(segs[[2, 0]], world, p, 5, 2, [12, 10])
+    all4 = evaluate_trials(segs, world, p, 5, 2, [10, 11, 12, 13], backend=ENGINE)
+    two = evaluate_trials(segs[[2, 0]], world, p, 5, 2, [12, 10], backend=ENGINE)
     assert two.fitness.tolist() == all4.fitness[[2, 0]].tolist()
     assert two.samples.tolist() == all4.samples[[2, 0]].tolist()
     # the mean of three single evaluations from the documented poses and seeds
     one = [evaluate(segs[1:2], world, [trial_seed(5, 2, 11, k)], p,
-                    poses=[start_pose(world, p.trials, 5, 2, 11, k)]) for k in range(3)]
+                    poses=[start_pose(world, p.trials, 5, 2, 11, k)], backend=ENGINE) for k in range(3)]
     assert all4.fitness[1] == pytest.approx(np.mean([r.fitness[0] for r in one]), abs=0)
     assert all4.lap_rate[1] == np.mean([r.lap[0] for r in one])
     assert all4.samples[1] == sum(int(r.samples[0]) for r in one)
     # fresh trials are other poses
-    fresh = evaluate_trials(segs, world, p, 5, 2, [10, 11, 12, 13], trials=2, first_trial=1000)
+    fresh = evaluate_trials(segs, world, p, 5, 2, [10, 11, 12, 13], trials=2, first_trial=1000, backend=ENGINE)
     assert fresh.samples.tolist() != all4.samples.tolist()
 
 

@@ -1,5 +1,6 @@
-"""Whole samples in one compiled call (``host.robot.fused``) against the sample-by-sample
-loop on the golden model and the numpy/pymunk robot loop."""
+"""Whole samples in one compiled call (``host.robot.fused``, through
+``RobotBatch.run_samples``) against the sample-by-sample loop on the golden model and the
+reference robot kernels."""
 
 import dataclasses
 import os
@@ -12,13 +13,15 @@ import pytest
 from machine import random_chromosomes
 from machine.errors import InputError
 from host.device import DeviceBackend
-from host.robot import fused
 from host.robot.episode import EpisodeParams, evaluate
 from host.robot.fitness import ClockwiseProgress
 from host.robot.interface import BrainInterface, InterfaceParams
 from host.robot.khepera import RobotBatch, RobotParams
 from host.robot.trials import TrialParams, start_pose
 from host.robot.world import load_world
+
+#: the compiled engine, the CoDi back end of these evaluations
+ENGINE = DeviceBackend("engine")
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +31,7 @@ def population():
     cfg = BrainInterface().config
     pool = random_chromosomes(cfg, 400, np.random.default_rng(21))
     world = load_world("baffles")
-    r = evaluate(pool, world, range(400), EpisodeParams(max_samples=230), poses=_poses(world, 400))
+    r = evaluate(pool, world, range(400), EpisodeParams(max_samples=230), poses=_poses(world, 400), backend=ENGINE)
     crash = [int(i) for i in np.flatnonzero(r.samples < 230)]
     crash = sorted(crash, key=lambda i: r.samples[i])[::max(1, len(crash) // 7)][:7]
     stay = [int(i) for i in np.flatnonzero(r.samples == 230)][:3]
@@ -40,13 +43,13 @@ def population():
 def calls(monkeypatch):
     """Counts the compiled multi-sample calls (so a test knows the fused path ran)."""
     log = []
-    real = fused.run_samples
+    real = RobotBatch.run_samples
 
     def counted(*a, **k):
         n, done = real(*a, **k)
         log.append(n)
         return n, done
-    monkeypatch.setattr("host.robot.episode.run_samples", counted)
+    monkeypatch.setattr(RobotBatch, "run_samples", counted)
     return log
 
 
@@ -112,7 +115,7 @@ def test_the_device_accounts_for_every_burst_as_signal_and_read_outputs(populati
         return modules, robots, ClockwiseProgress(world.centre, robots.x, robots.y)
 
     m1, r1, p1 = setup()
-    n, done = fused.run_samples(r1, m1, m1.burst_parts(), iface, p1, steps, 20)
+    n, done = r1.run_samples(m1, m1.burst_parts(), iface, p1, steps, 20)
     m2, r2, p2 = setup()
     for _ in range(n):
         _, drives, _ = r2.sense_drives(iface)
@@ -141,8 +144,8 @@ def test_run_samples_refuses_a_device_without_a_compiled_burst(population):
     modules = DeviceBackend("emulator").grow(iface.config, population[:2])
     robots = RobotBatch(world, [0, 1])
     with pytest.raises(InputError, match="engine device"):
-        fused.run_samples(robots, modules, modules.burst_parts(), iface, ClockwiseProgress(world.centre, robots.x, robots.y),
-                          16, 5)
+        robots.run_samples(modules, modules.burst_parts(), iface,
+                           ClockwiseProgress(world.centre, robots.x, robots.y), 16, 5)
 
 
 _CACHE_SCRIPT = r"""
