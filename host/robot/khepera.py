@@ -21,71 +21,74 @@ switched on, so that a robot's run depends only on its own seed and never on the
 robots of the batch.
 """
 
-from dataclasses import dataclass, asdict
+from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
 from machine.errors import ConfigError, InputError
-from machine.checks import check_number, known_fields
+from machine.params import Params, checker, choice, flag, number, param
 from . import fused, kernels
 from .sensors import N_SENSORS, NOISE_COLUMNS, SIDE_RAY_DEG, ray_table
 from .world import World
 
-__all__ = ["RobotParams", "RobotBatch", "NOISE_BLOCK", "NOISE_COLUMNS", "CASTERS"]
+__all__ = ["RobotParams", "RobotBatch", "Caster", "CASTERS", "NOISE_BLOCK", "NOISE_COLUMNS"]
 
 #: control steps of noise drawn at a time (and the most samples ``run_samples`` runs at once)
 NOISE_BLOCK = 64
-#: the robot loop's implementations: the compiled kernels (default), or the reference with
-#: the numpy or pymunk ray caster; all give the same results
-CASTERS = ("compiled", "numpy", "pymunk")
+class Caster(StrEnum):
+    """The robot loop's implementations, all with the same results."""
+
+    #: the compiled kernels (the default)
+    COMPILED = "compiled"
+    #: the reference kernels with the numpy ray caster
+    NUMPY = "numpy"
+    #: the reference kernels with pymunk's segment queries
+    PYMUNK = "pymunk"
+
+
+#: the casters' names, for parametrising
+CASTERS = tuple(c.value for c in Caster)
 _NO_NOISE = np.zeros((0, 1, NOISE_COLUMNS))
 _NO_INT = np.zeros(0, np.int64)
 _NO_INT2 = np.zeros((0, 0), np.int64)
 
 
+@checker(float)
+def _side_ray(v, name, obj):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 60:
+        raise ConfigError(f"{name} must lie in (0, 60) degrees, not {v!r}")
+    return float(v)
+
+
 @dataclass(frozen=True)
-class RobotParams:
+class RobotParams(Params):
     """The simulated Khepera (defaults: Olivier Michel's Khepera Simulator, the paper's, with
     its motion, motor noise and sensor model, one sample a 100 ms step)."""
 
-    diameter: float = 55.0          # mm
-    wheel_base: float = 50.0        # mm between the wheels (50 in Michel's simulator, 53 real)
-    #: mm/s per motor unit: 5 gives Michel's 0.5 mm per unit per wheel and step (the real
-    #: Khepera's is 8 mm/s)
-    speed_unit: float = 5.0
-    dt: float = 0.1                 # s of robot motion per control step (one sensor sample)
-    sensor_noise: bool = True       # Michel's +-10 % sensor noise and random low readings
-    motor_noise: bool = True        # Michel's x, y (+-10 %) and heading (+-5 %) motor noise
-    side_ray_deg: float = SIDE_RAY_DEG
-    #: "compiled" (the compiled kernels) or the reference kernels with the "numpy" or
-    #: "pymunk" ray caster; the three give the same results
-    caster: str = "compiled"
+    PREFIX = "robot parameter"
+    KIND = "robot"
 
-    def __post_init__(self):
-        for name, lo, hi in (("diameter", 1.0, 1000.0), ("wheel_base", 1.0, 1000.0),
-                             ("speed_unit", 1e-6, 1000.0), ("dt", 1e-6, 60.0)):
-            object.__setattr__(self, name, check_number(getattr(self, name), f"robot parameter {name}", lo, hi))
-        for name in ("sensor_noise", "motor_noise"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"robot parameter {name} must be true or false")
-        v = self.side_ray_deg
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 60:
-            raise ConfigError(f"robot parameter side_ray_deg must lie in (0, 60) degrees, not {v!r}")
-        object.__setattr__(self, "side_ray_deg", float(v))
-        if self.caster not in CASTERS:
-            raise ConfigError(f"robot parameter caster must be one of {', '.join(map(repr, CASTERS))}, "
-                              f"not {self.caster!r}")
+    diameter: float = param(55.0, "mm", number(1.0, 1000.0), option=False)
+    #: 50 in Michel's simulator, 53 on the real robot
+    wheel_base: float = param(50.0, "mm between the wheels", number(1.0, 1000.0), option=False)
+    #: 5 gives Michel's 0.5 mm per unit per wheel and step (the real Khepera's is 8 mm/s)
+    speed_unit: float = param(5.0, "mm/s per motor unit", number(1e-6, 1000.0), option=False)
+    dt: float = param(0.1, "s of robot motion per control step (one sensor sample)",
+                      number(1e-6, 60.0), option=False)
+    sensor_noise: bool = param(True, "Michel's +-10 % sensor noise and random low readings",
+                               flag(), option=False)
+    motor_noise: bool = param(True, "Michel's x, y (+-10 %) and heading (+-5 %) motor noise",
+                              flag(), option=False)
+    side_ray_deg: float = param(SIDE_RAY_DEG, "degrees between a sensor's side rays and its "
+                                "axis", _side_ray, option=False)
+    #: the three give the same results
+    caster: Caster = param(Caster.COMPILED, "the robot loop's implementation",
+                           choice(Caster), option=False)
 
     @property
     def radius(self):
         return self.diameter / 2.0
-
-    def to_dict(self):
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d):
-        return cls(**known_fields(cls, d, "robot"))
 
 
 class _Noise:
@@ -146,7 +149,7 @@ class RobotBatch:
         self._rays, self._reach = ray_table(p.side_ray_deg)
         self._segs = kernels.segment_table(world.segments)
         self._mm_per_unit = p.speed_unit * p.dt
-        if p.caster == "compiled":
+        if p.caster is Caster.COMPILED:
             self._kernels = kernels
         else:
             from .reference import ReferenceKernels

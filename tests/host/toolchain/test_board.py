@@ -62,8 +62,8 @@ def build(capsys, out_dir, board, size, image_bytes):
     return json.loads((out_dir / "build.json").read_text()), out
 
 
-@pytest.mark.slow          # about 4 minutes of place and route on the UP5K: the HX8K build below
-def test_cbm_build_icebreaker_bitstream(capsys, tmp_path):   # is the default run's bitstream
+@pytest.mark.slow          # the slowest default test (minutes on a loaded 2-core machine): the
+def test_cbm_build_icebreaker_bitstream(capsys, tmp_path):   # HX8K build below is the default run's
     doc, out = build(capsys, tmp_path / "ib", "icebreaker", "4x4x2", 100_000)   # UP5K: ~104 kB
     assert doc["board"] == "icebreaker" and doc["freq_mhz"] == 24.0 and doc["timing_met"]
     assert doc["utilisation"]["ICESTORM_PLL"][0] == 1
