@@ -38,7 +38,7 @@ MUTANTS = [
      "a comparison off by one (fire at acc > threshold + 1, keep at acc > reset_below)"),
     ("changed-not-gated", "hdl/cell.py", "self.changed.eq(valid & g_changed)",
      "self.changed.eq(g_changed)", "the growth-change flag not gated by valid"),
-    ("dual-axon-dropped", "hdl/cell.py", "                n_axon_e = n_axon_e | (n.gate == (e ^ 1))\n",
+    ("dual-axon-dropped", "hdl/cell.py", "                neuron_axon = has(type=NEURON, gate_pair=e >> 1)\n",
      "                pass\n", "cho-song's second axon direction ignored in what a neighbour sends"),
     ("strobe-early", "hdl/sweep.py", 'delay(m, Cat(win_addr, win_last, self.io_masks), lanes[0].latency, "cell_tag")',
      'delay(m, Cat(win_addr, win_last, self.io_masks), lanes[0].latency - 1, "cell_tag")',

@@ -167,7 +167,12 @@ class Cell(wiring.Component):
     def elaborate(self, platform):
         # Four small blocks written as expressions (what the neighbours send, the weighted
         # sums and the growth update, the accumulator, the output selection), which keeps
-        # Amaranth's simulator fast; between them the cut points of CUTS[stages].
+        # Amaranth's simulator fast; between them the cut points of CUTS[stages].  No block
+        # goes through a signal of its own: a value is a signal only where it is a pipeline
+        # register or an output.  (The simulator runs a module's combinational logic as one
+        # function, again in every delta cycle in which one of the signals it reads
+        # changes, so a signal that the same logic both drives and reads makes it run twice;
+        # and what is registered at a cut is computed by the clock edge itself, once.)
         m = Module()
         p = self._preset
         cuts = CUTS[self._stages]
@@ -183,6 +188,16 @@ class Cell(wiring.Component):
             m.d.sync += reg.eq(value)
             return reg
 
+        def cut_each(name, values, shape):
+            """A list of values, each of ``shape``, itself or registered (one array register)."""
+            if name not in cuts:
+                return values
+            counter[0] += 1
+            reg = Signal(data.ArrayLayout(shape, len(values)), name=f"{name}_{counter[0]}",
+                         reset_less=True)
+            m.d.sync += [reg[i].eq(v) for i, v in enumerate(values)]
+            return [reg[i] for i in range(len(values))]
+
         def cut_valid(name, value):
             if name not in cuts:
                 return value
@@ -193,15 +208,15 @@ class Cell(wiring.Component):
         own, sign, drive, signal, valid = self.own, self.sign, self.drive, self.signal, self.valid
 
         # --- what the neighbours send; the neuron's weighted terms ----------------------
-        a_in, d_in, inp = self._receive(m)
+        a_in, d_in, inp = self._receive()
         g = own.gate
-        terms = Signal(data.ArrayLayout(signed(3), 6))
+        terms = []
         for d in range(6):
             is_axon_dir = g == d
             if p.dual_axon:
                 is_axon_dir = is_axon_dir | (g == (d ^ 1))
             w = Mux(sign[d], inp[d], -inp[d]) if p.sign_mask else inp[d]
-            m.d.comb += terms[d].eq(Mux(is_axon_dir, 0, w))
+            terms.append(Mux(is_axon_dir, 0, w))
 
         valid = cut_valid("rx", valid)
         own = cut("rx", own, layout)
@@ -209,40 +224,28 @@ class Cell(wiring.Component):
         signal = cut("rx", signal, 1)
         a_in = cut("rx", a_in, 6)
         d_in = cut("rx", d_in, 6)
-        inp = cut("rx", inp, data.ArrayLayout(signed(2), 6))
-        terms = cut("rx", terms, data.ArrayLayout(signed(3), 6))
+        inp = cut_each("rx", inp, signed(2))
+        terms = cut_each("rx", terms, signed(3))
 
         # --- the sums, the growth update, the axon's and dendrite's new sig -------------
         g = own.gate
-        s_neuron = Signal(signed(INP_SUM_BITS))
-        m.d.comb += s_neuron.eq(tree_sum(terms[d] for d in range(6)))
+        s_neuron = tree_sum(terms)
         acc_bits = max(p.acc_bits, self._drive_bits + 1) + 1
-        acc_drive = Signal(signed(acc_bits))
-        m.d.comb += acc_drive.eq(own.acc + drive)
+        acc_drive = own.acc + drive
         # dendrite: clamp(sum of the inputs from d != gate, -1, 1)
-        total = Signal(signed(5))
-        m.d.comb += total.eq(tree_sum(Mux(g == d, 0, inp[d]) for d in range(6)))
-        sig_dend = Signal(signed(2))
-        m.d.comb += sig_dend.eq(Mux(total > 0, 1, Mux(total < 0, -1, 0)))
-        # axon: copies its parent
-        sig_axon = Signal(signed(2))
-        with m.Switch(g):
-            for d in range(6):
-                with m.Case(d):
-                    m.d.comb += sig_axon.eq(inp[d])
+        total = tree_sum(Mux(g == d, 0, inp[d]) for d in range(6))
+        sig_dend = Mux(total > 0, 1, Mux(total < 0, -1, 0))
+        # axon: copies its parent (0 for a gate beyond 5)
+        sig_axon = Const(0, signed(2))
+        for d in reversed(range(6)):
+            sig_axon = Mux(g == d, inp[d], sig_axon)
         # growth: a blank cell with exactly one A becomes an axon, with no A and one D a dendrite
         blank = own.type == BLANK
         to_axon = blank & _onehot(a_in)
         to_dend = blank & (a_in == 0) & _onehot(d_in)
-        g_type = Signal(2)
-        g_gate = Signal(3)
-        g_changed = Signal()
-        with m.If(to_axon):
-            m.d.comb += [g_type.eq(AXON), g_gate.eq(_encode(a_in)), g_changed.eq(1)]
-        with m.Elif(to_dend):
-            m.d.comb += [g_type.eq(DENDRITE), g_gate.eq(_encode(d_in)), g_changed.eq(1)]
-        with m.Else():
-            m.d.comb += [g_type.eq(own.type), g_gate.eq(own.gate)]
+        g_type = Mux(to_axon, AXON, Mux(to_dend, DENDRITE, own.type))
+        g_gate = Mux(to_axon, _encode(a_in), Mux(to_dend, _encode(d_in), own.gate))
+        g_changed = to_axon | to_dend
 
         valid = cut_valid("sum", valid)
         own = cut("sum", own, layout)
@@ -257,8 +260,7 @@ class Cell(wiring.Component):
 
         # --- the neuron's accumulator ---------------------------------------------------
         raw_bits = acc_bits + 2
-        raw = Signal(signed(raw_bits))
-        m.d.comb += raw.eq(acc_drive + s_neuron)
+        raw = acc_drive + s_neuron
 
         valid = cut_valid("acc", valid)
         own = cut("acc", own, layout)
@@ -274,68 +276,88 @@ class Cell(wiring.Component):
         # acc' = sat(raw); fire when acc' > threshold, keep acc' when acc' >= reset_below.
         # The two comparisons of acc' are made on raw, beside the saturation (a constant
         # bound inside the accumulator's range compares the same on raw and on sat(raw)).
-        acc_sat = Signal(signed(p.acc_bits))
-        m.d.comb += acc_sat.eq(Mux(raw > p.acc_max, p.acc_max, Mux(raw < p.acc_min, p.acc_min, raw)))
+        acc_sat = Mux(raw > p.acc_max, p.acc_max, Mux(raw < p.acc_min, p.acc_min, raw))
         fire = _sat_compare(raw, p.threshold + 1, p.acc_min, p.acc_max)
         keep = _sat_compare(raw, p.reset_below, p.acc_min, p.acc_max)
 
         # --- the outputs ----------------------------------------------------------------
-        gn, sn = self.grow_next, self.signal_next
+        # signaling: a neuron fires (sig 1, acc 0) or keeps acc' (sig 0) or resets (both
+        # 0); an axon or dendrite takes its new sig (acc 0); a blank stays all zero but
+        # for its type and gate
+        is_neuron = own.type == NEURON
+        s_sig = Mux(is_neuron, fire,
+                    Mux(own.type == AXON, sig_axon, Mux(own.type == DENDRITE, sig_dend, 0)))
+        s_acc = Mux(is_neuron & ~fire & keep, acc_sat, 0)
+        gn, sn, nx = self.grow_next, self.signal_next, self.next
         m.d.comb += [
             gn.type.eq(g_type), gn.gate.eq(g_gate), gn.acc.eq(own.acc), gn.sig.eq(own.sig),
-            sn.type.eq(own.type), sn.gate.eq(own.gate),
+            sn.type.eq(own.type), sn.gate.eq(own.gate), sn.sig.eq(s_sig), sn.acc.eq(s_acc),
+            nx.type.eq(Mux(signal, own.type, g_type)), nx.gate.eq(Mux(signal, own.gate, g_gate)),
+            nx.sig.eq(Mux(signal, s_sig, own.sig)), nx.acc.eq(Mux(signal, s_acc, own.acc)),
             self.changed.eq(valid & g_changed),
             self.out_valid.eq(valid),
             self.inp_sum.eq(s_neuron),
         ]
-        with m.Switch(own.type):
-            with m.Case(NEURON):
-                # fire when acc' > threshold (acc' := 0); reset when acc' < reset_below
-                with m.If(fire):
-                    m.d.comb += sn.sig.eq(1)
-                with m.Elif(keep):
-                    m.d.comb += sn.acc.eq(acc_sat)
-            with m.Case(AXON):
-                m.d.comb += sn.sig.eq(sig_axon)
-            with m.Case(DENDRITE):
-                m.d.comb += sn.sig.eq(sig_dend)
-        m.d.comb += self.next.eq(Mux(signal, sn, gn))
         return m
 
-    def _receive(self, m):
+    def _receive(self):
         """What the six neighbours send: growth signals ``a_in``/``d_in`` and signals ``inp``.
 
         ``a_in[d]`` / ``d_in[d]``: ``nbr(c, d)`` emits an axon / dendrite growth signal toward
         ``opp(d)`` on this tick; ``inp[d]``: the value ``nbr(c, d)`` emitted toward ``opp(d)``
-        at the end of the previous signaling step.
+        at the end of the previous signaling step (expressions; ``inp`` a list of six).
+        Each condition on a neighbour's fields is one comparison of the bits it looks at.
         """
         p = self._preset
-        a_in = Signal(6)
-        d_in = Signal(6)
-        inp = Signal(data.ArrayLayout(signed(2), 6))
-        a_bits, d_bits = [], []
+        nbr = self.nbr.as_value()
+        a_bits, d_bits, inp = [], [], []
         for d in range(6):
             e = d ^ 1
-            n = self.nbr[d]
-            n_axon_e = n.gate == e
+            base = d * NEIGHBOUR_LAYOUT.size
+
+            def has(**fields):
+                return _fields_equal(nbr, base, NEIGHBOUR_LAYOUT, fields)
+
+            # a neuron whose axon points at us (gate e, or with dual axons e ^ 1: gate >> 1)
+            neuron_axon = has(type=NEURON, gate=e)
             if p.dual_axon:
-                n_axon_e = n_axon_e | (n.gate == (e ^ 1))
-            is_neuron = n.type == NEURON
-            a_bits.append((is_neuron & n_axon_e) | ((n.type == AXON) & n.grow[e]))
-            d_bits.append((is_neuron & ~n_axon_e) | ((n.type == DENDRITE) & n.grow[e]))
-            fired = is_neuron & (n.sig == 1)
-            with m.If((n.type == AXON) | ((n.type == DENDRITE) & (n.gate == e))):
-                m.d.comb += inp[d].eq(n.sig)
-            with m.Elif(fired & (n.gate == e)):
-                m.d.comb += inp[d].eq(1)
+                neuron_axon = has(type=NEURON, gate_pair=e >> 1)
+            is_neuron = has(type=NEURON)
+            a_bits.append(neuron_axon | has(type=AXON, grow=1 << e))
+            d_bits.append((is_neuron & ~neuron_axon) | has(type=DENDRITE, grow=1 << e))
+            v = Const(0, signed(2))
             if p.dual_axon:
-                with m.Elif(fired & (n.gate == (e ^ 1))):
-                    m.d.comb += inp[d].eq(-1)
-        m.d.comb += [
-            a_in.eq(Cat(*a_bits) & self.tick_a.replicate(6)),
-            d_in.eq(Cat(*d_bits) & self.tick_d.replicate(6)),
-        ]
+                v = Mux(has(type=NEURON, gate=e ^ 1, sig=1), -1, v)
+            v = Mux(has(type=NEURON, gate=e, sig=1), 1, v)
+            sig = self.nbr[d].sig
+            inp.append(Mux(has(type=AXON) | has(type=DENDRITE, gate=e), sig, v))
+        a_in = Cat(*a_bits) & self.tick_a.replicate(6)
+        d_in = Cat(*d_bits) & self.tick_d.replicate(6)
         return a_in, d_in, inp
+
+
+def _fields_equal(word, base, layout, fields):
+    """``word``'s ``layout`` value at bit ``base`` has the given field values, as one
+    comparison of the bits concerned.  ``grow=mask``: those growth bits set (the others
+    are not looked at); ``gate_pair=k``: the gate's upper two bits are ``k`` (gate 2k or
+    2k + 1); ``sig=1``: the sig field's bits are 01."""
+    mask = want = 0
+    for name, value in fields.items():
+        if name == "grow":
+            off, width, fmask = layout["grow"].offset, 6, value
+        elif name == "gate_pair":
+            off, width, fmask = layout["gate"].offset + 1, 2, 0b11
+        else:
+            off, width = layout[name].offset, Shape.cast(layout[name].shape).width
+            fmask = (1 << width) - 1
+        mask |= fmask << off
+        want |= (value & fmask) << off
+    lo, hi = (mask & -mask).bit_length() - 1, mask.bit_length()
+    bits = word[base + lo:base + hi]
+    mask, want = mask >> lo, want >> lo
+    if mask == (1 << (hi - lo)) - 1:
+        return bits == want
+    return (bits & mask) == want
 
 
 def _sat_compare(raw, bound, lo, hi):

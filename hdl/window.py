@@ -170,10 +170,22 @@ class Window(wiring.Component):
         full = data.ArrayLayout(self._cell, L)
         short = data.ArrayLayout(NEIGHBOUR_LAYOUT, L)
 
+        # what a neighbour contributes of a cell word: the state's type, gate and sig (its
+        # first bits) and the segment's growth mask (its first six), as two slices
+        state_field = self._cell["state"]
+        seg_at = self._cell["seg"].offset
+        head_bits = _neighbour_head_bits(state_field.shape)
+
+        def nbr_of(word, lane):
+            """Lane ``lane`` of a full word (a flat value) as a NEIGHBOUR_LAYOUT value."""
+            at = lane * self._cell.size
+            return Cat(word[at + state_field.offset:at + state_field.offset + head_bits],
+                       word[at + seg_at:at + seg_at + 6])
+
         def shorten(word):
             # full word -> neighbour-only word
-            return Cat(*(Cat(word[l].state.type, word[l].state.gate, word[l].state.sig,
-                             word[l].seg[:6]) for l in range(L)))
+            word = Value.cast(word)
+            return Cat(*(nbr_of(word, l) for l in range(L)))
 
         # --- the chain ------------------------------------------------------------------
         # the words' valid bits travel beside them in a shift register of R flip-flops (not
@@ -206,8 +218,7 @@ class Window(wiring.Component):
             """Lane ``lane`` of tap ``name`` as a NEIGHBOUR_LAYOUT value."""
             dly = self._taps[name]
             if dly <= R:
-                c = full(tap_value[dly])[lane]
-                return Cat(c.state.type, c.state.gate, c.state.sig, c.seg[:6])
+                return nbr_of(Value.cast(tap_value[dly]), lane)
             return Value.cast(short(tap_value[dly])[lane])
 
         centre = tap_full("c")
@@ -244,8 +255,9 @@ class Window(wiring.Component):
                 return outside
             return Mux(inside, tap_nbr(name, lane), outside)
 
+        # all the neighbours as one value, assigned at once
+        nbrs = []
         for l in range(L):
-            nb = self.nbr[l]
             # +x (E)
             if l < L - 1:
                 e = tap_nbr("c", l + 1)
@@ -263,6 +275,19 @@ class Window(wiring.Component):
             s_ = pick(~y_first, "s" if Y > 1 else None, l, "sw" if wy else None, l)
             t_ = pick(~z_last, "t" if Z > 1 else None, l)
             b_ = pick(~z_first, "b" if Z > 1 else None, l)
-            for d, v in enumerate((e, w, n_, s_, t_, b_)):
-                m.d.comb += nb[d].as_value().eq(v)
+            nbrs += [e, w, n_, s_, t_, b_]
+        assert all(len(v) == NEIGHBOUR_LAYOUT.size for v in nbrs)
+        m.d.comb += self.nbr.as_value().eq(Cat(*nbrs))
         return m
+
+
+def _neighbour_head_bits(state_layout):
+    """The state's type, gate and sig are its first bits, in NEIGHBOUR_LAYOUT's order: their
+    number (NEIGHBOUR_LAYOUT then adds the growth mask)."""
+    names = ("type", "gate", "sig")
+    for name in names:
+        field, nf = state_layout[name], NEIGHBOUR_LAYOUT[name]
+        assert field.offset == nf.offset and Shape.cast(field.shape) == Shape.cast(nf.shape)
+    bits = sum(Shape.cast(NEIGHBOUR_LAYOUT[n].shape).width for n in names)
+    assert NEIGHBOUR_LAYOUT["grow"].offset == bits
+    return bits

@@ -42,13 +42,17 @@ class CommandResult:
 class MachineDriver:
     """Host side of the protocol for a ``Machine`` in simulation (use inside a testbench)."""
 
-    def __init__(self, machine):
+    def __init__(self, machine, clock_period=CLOCK_PERIOD):
         self.machine = machine
+        #: the simulated clock's period (only bounds a wait of ``run(max_cycles=...)``)
+        self.clock_period = clock_period
         self.protocol = Protocol(machine.design)
         #: index of the current clock cycle (number of clock edges so far)
         self.cycle = 0
         self._cmd = Cat(machine.cmd.payload, machine.cmd.valid)
         self._rsp = machine.rsp.payload.as_value()
+        #: the machine's free-running cycle counter (counts the cycles the driver sleeps)
+        self._cycles = getattr(machine, "cycles", None)
         self._started = False
 
     async def tick(self, ctx, n=1):
@@ -62,6 +66,12 @@ class MachineDriver:
         ``watch = (signal, callback)``: after every clock edge that ends a cycle in which
         ``signal`` was high, ``callback(ctx)`` is called (e.g. ``machine.pass_done`` to look
         at the phenotype memory after every pass).
+
+        The testbench looks at every cycle while it offers words or takes response words;
+        once the command's words are all accepted it sleeps until the machine answers
+        (``rsp.valid`` or ``done`` rises) or ``signal`` rises, and counts the cycles that
+        passed on the machine's cycle counter: a long GROW or SIGNAL costs the simulator
+        no testbench work per cycle.
         """
         m = self.machine
         if not self._started:
@@ -74,26 +84,50 @@ class MachineDriver:
         packet = []
         start = self.cycle
         watched, callback = watch if watch is not None else (Const(0), None)
-        async for _, _, ready, rvalid, rdata, rdone, hit in ctx.tick().sample(
-                m.cmd.ready, m.rsp.valid, self._rsp, m.done, watched):
-            c = self.cycle                     # the cycle that just ended
-            self.cycle += 1
-            if hit:
-                callback(ctx)
-            if i < len(words) and ready:
-                if i == 0:
-                    accepted = c
-                i += 1
-                ctx.set(self._cmd, (words[i] | (1 << 32)) if i < len(words) else 0)
-            if rdone and done is None:
-                done = c
-            if rvalid:
-                packet.append(rdata & 0xFFFFFFFF)
-                if rdata >> 32:
-                    break
-            if max_cycles is not None and self.cycle - start > max_cycles:
-                raise RuntimeError(f"{request.name}: no acknowledge within {max_cycles} cycles")
-        return CommandResult(request.name, request.decode(packet), packet, accepted, done)
+        wake = Cat(m.rsp.valid, m.done, watched)
+        while True:
+            ticks = ctx.tick().sample(m.cmd.ready, m.rsp.valid, self._rsp, m.done,
+                                      watched).__aiter__()
+            try:
+                while True:
+                    _, _, ready, rvalid, rdata, rdone, hit = await ticks.__anext__()
+                    c = self.cycle                     # the cycle that just ended
+                    self.cycle += 1
+                    if hit:
+                        callback(ctx)
+                    if i < len(words) and ready:
+                        if i == 0:
+                            accepted = c
+                        i += 1
+                        ctx.set(self._cmd, (words[i] | (1 << 32)) if i < len(words) else 0)
+                    if rdone and done is None:
+                        done = c
+                    if rvalid:
+                        packet.append(rdata & 0xFFFFFFFF)
+                        if rdata >> 32:
+                            return CommandResult(request.name, request.decode(packet), packet,
+                                                 accepted, done)
+                    self._check_cycles(request, start, max_cycles)
+                    if (self._cycles is not None and i == len(words) and not rvalid
+                            and not ctx.get(wake)):
+                        break
+            finally:
+                await ticks.aclose()
+            # nothing to do until the machine answers (or ``signal`` rises)
+            at = ctx.get(self._cycles)
+            trigger = ctx.posedge(m.rsp.valid).posedge(m.done)
+            if watch is not None:
+                trigger = trigger.posedge(watched)
+            if max_cycles is not None:
+                left = max_cycles - (self.cycle - start) + 1
+                trigger = trigger.delay(left * self.clock_period)
+            await trigger
+            self.cycle += (ctx.get(self._cycles) - at) % (1 << len(self._cycles))
+            self._check_cycles(request, start, max_cycles)
+
+    def _check_cycles(self, request, start, max_cycles):
+        if max_cycles is not None and self.cycle - start > max_cycles:
+            raise RuntimeError(f"{request.name}: no acknowledge within {max_cycles} cycles")
 
     # convenience -------------------------------------------------------------------------
     async def info(self, ctx):
