@@ -288,12 +288,18 @@ class Cell(wiring.Component):
         s_sig = Mux(is_neuron, fire,
                     Mux(own.type == AXON, sig_axon, Mux(own.type == DENDRITE, sig_dend, 0)))
         s_acc = Mux(is_neuron & ~fire & keep, acc_sat, 0)
-        gn, sn, nx = self.grow_next, self.signal_next, self.next
+
+        def word(**fields):
+            """A state word of the given fields, as one value."""
+            return Cat(*(_fit(fields[k], Shape.cast(layout[k].shape).width)
+                         for k in sorted(fields, key=lambda k: layout[k].offset)))
+
+        grow_word = word(type=g_type, gate=g_gate, sig=own.sig, acc=own.acc)
+        signal_word = word(type=own.type, gate=own.gate, sig=s_sig, acc=s_acc)
         m.d.comb += [
-            gn.type.eq(g_type), gn.gate.eq(g_gate), gn.acc.eq(own.acc), gn.sig.eq(own.sig),
-            sn.type.eq(own.type), sn.gate.eq(own.gate), sn.sig.eq(s_sig), sn.acc.eq(s_acc),
-            nx.type.eq(Mux(signal, own.type, g_type)), nx.gate.eq(Mux(signal, own.gate, g_gate)),
-            nx.sig.eq(Mux(signal, s_sig, own.sig)), nx.acc.eq(Mux(signal, s_acc, own.acc)),
+            self.grow_next.eq(grow_word),
+            self.signal_next.eq(signal_word),
+            self.next.eq(Mux(signal, signal_word, grow_word)),
             self.changed.eq(valid & g_changed),
             self.out_valid.eq(valid),
             self.inp_sum.eq(s_neuron),
@@ -358,6 +364,16 @@ def _fields_equal(word, base, layout, fields):
     if mask == (1 << (hi - lo)) - 1:
         return bits == want
     return (bits & mask) == want
+
+
+def _fit(value, width):
+    """``width`` bits of ``value``, as a ``width``-bit signal assigned ``value`` holds them
+    (truncated, or extended by its sign)."""
+    value = Value.cast(value)
+    if len(value) >= width:
+        return value[:width]
+    pad = width - len(value)
+    return Cat(value, value[-1].replicate(pad) if value.shape().signed else Const(0, pad))
 
 
 def _sat_compare(raw, bound, lo, hi):

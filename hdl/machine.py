@@ -104,36 +104,51 @@ class Machine(wiring.Component):
         m.submodules.io = io = self._io
         m.submodules.ctrl = ctrl = self._ctrl
 
+        # The wires between the parts are in three groups, by where they come from: the
+        # memories' read data and the sweep (both change in every cycle of a pass, in
+        # different delta cycles) are modules of their own, the controller's and the I/O
+        # unit's wires stay here.  Amaranth's simulator runs a module's combinational logic
+        # again in every delta cycle in which one of its inputs changes, so each group runs
+        # about once per clock cycle (together they ran twice, copying all 43 wires each
+        # time).  Wires only: the hardware is the same.
+        m.submodules.from_memories = from_mem = Module()
+        m.submodules.from_sweep = from_sweep = Module()
+
         connect(m, flipped(self.cmd), ctrl.cmd)
         connect(m, ctrl.rsp, flipped(self.rsp))
         m.d.comb += [self.busy.eq(ctrl.busy), self.done.eq(ctrl.done)]
 
         connect(m, ctrl.sweep, sweep.ctl)
         connect(m, ctrl.io, io.host)
-        connect(m, sweep.geno_rd, g_rd)
         connect(m, ctrl.geno_wr, g_wr)
+        from_sweep.d.comb += [g_rd.addr.eq(sweep.geno_rd.addr), g_rd.en.eq(sweep.geno_rd.en)]
+        from_mem.d.comb += sweep.geno_rd.data.eq(g_rd.data)
 
         # the phenotype memory's ports: the sweep's during a pass, the controller's otherwise
         use_sweep = sweep.ctl.busy
-        m.d.comb += [
+        from_sweep.d.comb += [
             p_rd.addr.eq(Mux(use_sweep, sweep.pheno_rd.addr, ctrl.pheno_rd.addr)),
             p_rd.en.eq(Mux(use_sweep, sweep.pheno_rd.en, ctrl.pheno_rd.en)),
-            sweep.pheno_rd.data.eq(p_rd.data),
-            ctrl.pheno_rd.data.eq(p_rd.data),
             p_wr.addr.eq(Mux(use_sweep, sweep.pheno_wr.addr, ctrl.pheno_wr.addr)),
             p_wr.data.eq(Mux(use_sweep, sweep.pheno_wr.data.as_value(), ctrl.pheno_wr.data.as_value())),
             p_wr.en.eq(Mux(use_sweep, sweep.pheno_wr.en, ctrl.pheno_wr.en)),
         ]
+        from_mem.d.comb += [
+            sweep.pheno_rd.data.eq(p_rd.data),
+            ctrl.pheno_rd.data.eq(p_rd.data),
+        ]
 
         # sweep <-> I/O unit
-        m.d.comb += [
+        from_sweep.d.comb += [
             io.start.eq(sweep.ctl.start),
             io.io_valid.eq(sweep.io_valid),
             io.io_addr.eq(sweep.io_addr),
-            sweep.io_drive.eq(io.io_drive),
-            sweep.io_masks.eq(io.io_masks),
             io.wb_valid.eq(sweep.wb_valid),
             io.wb_act.eq(sweep.wb_act),
             io.wb_masks.eq(sweep.wb_masks),
+        ]
+        m.d.comb += [
+            sweep.io_drive.eq(io.io_drive),
+            sweep.io_masks.eq(io.io_masks),
         ]
         return m

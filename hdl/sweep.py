@@ -257,9 +257,15 @@ class Sweep(wiring.Component):
         # --- win_: the window centre, its neighbours; the I/O unit looks up the drives ----
         win_valid = window.valid
         win_addr = Signal(range(W + 1))
+        # what the window's outputs feed (the lanes' inputs, io_valid) are wires of a module
+        # of their own: Amaranth's simulator runs a module's combinational logic again in
+        # every delta cycle in which one of its inputs changes, and the window's outputs
+        # settle a delta cycle after the registers the rest reads (wires only: the hardware
+        # is the same)
+        m.submodules.from_window = from_window = Module()
+        from_window.d.comb += self.io_valid.eq(win_valid)
         m.d.comb += [
             window.start.eq(ctl.start),
-            self.io_valid.eq(win_valid),
             self.io_addr.eq(win_addr),
         ]
         with m.If(ctl.start):
@@ -276,11 +282,13 @@ class Sweep(wiring.Component):
             m.submodules[f"cell{l}"] = lane
             lanes.append(lane)
             own = window.own[l]
-            m.d.comb += [
+            from_window.d.comb += [
                 lane.valid.eq(win_valid),
                 lane.own.eq(own.state),
                 lane.sign.eq(own.seg[7:13] if preset.sign_mask else 0),
                 lane.nbr.eq(window.nbr[l]),
+            ]
+            m.d.comb += [
                 lane.drive.eq(self.io_drive[l]),
                 lane.tick_a.eq(p_tick_a), lane.tick_d.eq(p_tick_d), lane.signal.eq(p_signal),
             ]
