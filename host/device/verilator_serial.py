@@ -17,7 +17,6 @@ import ctypes
 import select
 import socket
 import threading
-import time
 
 from .base import DeviceError
 from .verilator import build_library

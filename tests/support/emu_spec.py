@@ -13,7 +13,7 @@ Two kinds of helpers live here:
 
 import numpy as np
 
-import emulator
+import machine
 from machine.phenotype import Phenotype
 
 BLANK, NEURON, AXON, DENDRITE = 0, 1, 2, 3
