@@ -13,7 +13,14 @@ from .errors import ConfigError, InputError
 from .geometry import Box, parse_size
 from .presets import get_preset
 
-__all__ = ["MachineConfig", "NeuronActivity", "check_drives", "face_centre_io", "machine_config"]
+__all__ = ["MachineConfig", "NeuronActivity", "check_drives", "face_centre_io", "machine_config",
+           "DEFAULT_SIZE", "DEFAULT_PRESET", "MAX_GROWTH_TICKS", "DRIVE_MAX"]
+
+#: a configuration's defaults: the box, the preset, the growth tick limit, the largest drive
+DEFAULT_SIZE = "8x8x8"
+DEFAULT_PRESET = "cho-song"
+MAX_GROWTH_TICKS = 256
+DRIVE_MAX = 15
 
 
 class NeuronActivity(StrEnum):
@@ -58,8 +65,8 @@ class MachineConfig:
         (or its name); the spec's rule, ``FIRED``, by default.
     """
 
-    def __init__(self, size="8x8x8", preset="cho-song", input_cells=(), channels=(),
-                 channel_names=None, max_growth_ticks=256, drive_max=15,
+    def __init__(self, size=DEFAULT_SIZE, preset=DEFAULT_PRESET, input_cells=(), channels=(),
+                 channel_names=None, max_growth_ticks=MAX_GROWTH_TICKS, drive_max=DRIVE_MAX,
                  neuron_activity=NeuronActivity.FIRED):
         self._preset = get_preset(preset)
         self._box = Box(parse_size(size), self._preset.wrap)
@@ -221,7 +228,8 @@ def face_centre_io(size):
     return inputs, channels, names
 
 
-def machine_config(size="8x8x8", preset="cho-song", max_growth_ticks=256, drive_max=15,
+def machine_config(size=DEFAULT_SIZE, preset=DEFAULT_PRESET, max_growth_ticks=MAX_GROWTH_TICKS,
+                   drive_max=DRIVE_MAX,
                    input_cells=None, channels=None, channel_names=None):
     """A ``MachineConfig`` with the face-centre I/O layout unless cells are given."""
     inputs, chans, names = face_centre_io(size)

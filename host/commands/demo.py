@@ -5,13 +5,14 @@ import numpy as np
 from machine import MachineConfig, random_chromosomes
 from emulator import grow, SignalState
 from machine.checks import check_int
+from machine.config import DEFAULT_PRESET, DEFAULT_SIZE
 from machine.geometry import parse_size
 from machine.presets import preset_names
 
 
 def configure(p):
-    p.add_argument("--preset", default="cho-song", choices=preset_names())
-    p.add_argument("--size", default="8x8x8", help="box size XxYxZ (default 8x8x8)")
+    p.add_argument("--preset", default=DEFAULT_PRESET, choices=preset_names())
+    p.add_argument("--size", default=DEFAULT_SIZE, help=f"box size XxYxZ (default {DEFAULT_SIZE})")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--steps", type=int, default=32, help="signaling steps to run")
     p.add_argument("--png", metavar="FILE", help="also draw the grown module (z slices) into FILE")

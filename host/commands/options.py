@@ -16,21 +16,24 @@ from machine.errors import ConfigError
 from machine.params import params_of
 
 from machine import machine_config
+from machine.config import DEFAULT_PRESET, DEFAULT_SIZE, DRIVE_MAX, MAX_GROWTH_TICKS
 
 __all__ = ["add_machine_options", "config_from_args", "parse_cell", "parse_lanes",
            "add_lanes_option", "device_from_args",
            "param_options", "add_param_options", "params_from_options"]
 
 
-def add_machine_options(p, size_default="8x8x8", preset_default="cho-song",
+def add_machine_options(p, size_default=DEFAULT_SIZE, preset_default=DEFAULT_PRESET,
                         lanes_help="cells updated per clock; must divide X (default 1)"):
     if size_default is not None:
         p.add_argument("--size", default=size_default, help=f"box size XxYxZ (default {size_default})")
     p.add_argument("--preset", default=preset_default,
                    help=f"rule preset: cho-song or codi-1bit (default {preset_default or 'the chromosome file'})")
     add_lanes_option(p, "1", lanes_help)
-    p.add_argument("--max-growth-ticks", default="256", help="growth tick limit (default 256)")
-    p.add_argument("--drive-max", default="15", help="largest input drive (default 15)")
+    p.add_argument("--max-growth-ticks", default=str(MAX_GROWTH_TICKS),
+                   help=f"growth tick limit (default {MAX_GROWTH_TICKS})")
+    p.add_argument("--drive-max", default=str(DRIVE_MAX),
+                   help=f"largest input drive (default {DRIVE_MAX})")
     p.add_argument("--input", action="append", default=None, metavar="X,Y,Z",
                    help="an input cell (repeat for several; default: the four side-face centres)")
     p.add_argument("--channel", action="append", default=None, metavar="X,Y,Z[;X,Y,Z...]",

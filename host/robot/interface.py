@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from machine.config import NeuronActivity
+from machine.config import DEFAULT_PRESET, DEFAULT_SIZE, MAX_GROWTH_TICKS, NeuronActivity
 from machine import MachineConfig
 from machine.errors import ConfigError, InputError
 from machine.geometry import parse_size
@@ -124,8 +124,8 @@ class InterfaceParams(Params):
     PREFIX = "interface parameter"
     KIND = "interface"
 
-    size: tuple = param((8, 8, 8), "CoDi box XxYxZ", _size, default_text="8x8x8")
-    preset: str = param("cho-song", "CoDi preset", _preset)
+    size: tuple = param(parse_size(DEFAULT_SIZE), "CoDi box XxYxZ", _size, default_text=DEFAULT_SIZE)
+    preset: str = param(DEFAULT_PRESET, "CoDi preset", _preset)
     sensors: tuple = param((0, 2, 3, 5), "the IR sensors used, in input order",
                            _sensors, option=False)
     faces: tuple = param(("west", "north", "south", "east"), "the side face each sensor drives",
@@ -143,7 +143,8 @@ class InterfaceParams(Params):
                              integer(1, lambda p: min(p.size[0], p.size[1])))
     motor_speed: int = param(5, "|motor command| in speed units", integer(1, 100), option=False)
     burst_steps: int = param(16, "signaling steps per sensor sample", integer(1, 1 << 16))
-    max_growth_ticks: int = param(256, "growth tick limit", integer(1, 65535), option=False)
+    max_growth_ticks: int = param(MAX_GROWTH_TICKS, "growth tick limit", integer(1, 65535),
+                                  option=False)
     #: INPUT lets an output neuron drive a wheel forwards and backwards, as the paper's robot
     #: does; not the machine's default FIRED; every device implements both
     neuron_activity: NeuronActivity = param(
