@@ -73,8 +73,6 @@ def wheel(tmp_path_factory):
     if offline:
         cmd[4:4] = ["--no-build-isolation", "--no-index"]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    if p.returncode and not offline:
-        pytest.skip(f"no setuptools here to build offline, and an isolated build failed: {p.stderr[-500:]}")
     assert p.returncode == 0, p.stdout + p.stderr
     built, = (tmp / "dist").glob("cam_brain_toolkit-*.whl")
     return built
@@ -83,7 +81,8 @@ def wheel(tmp_path_factory):
 def _has_setuptools():
     """Whether this interpreter can build the wheel offline: setuptools >= 64 (pyproject's
     build requirement) with ``bdist_wheel``, its own from 70.1, before in the ``wheel``
-    package; else pip builds in an isolated environment, fetching setuptools."""
+    package (the test extra installs it); else pip builds in an isolated environment,
+    fetching setuptools."""
     import importlib.util
     try:
         import setuptools
