@@ -12,7 +12,8 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["check_int", "check_number", "check_probability", "check_choice", "known_fields"]
+__all__ = ["check_int", "check_number", "check_finite", "check_positive", "check_probability",
+           "check_choice", "known_fields"]
 
 
 def check_int(value, name, lo=None, hi=None, error=ConfigError):
@@ -45,6 +46,30 @@ def check_number(value, name, lo, hi, error=ConfigError):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
             or not math.isfinite(value) or not lo <= value <= hi:
         raise error(f"{name} must be a number in {lo:g}..{hi:g}, not {value!r}")
+    return float(value)
+
+
+def _real(value):
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating)) \
+        and math.isfinite(value)
+
+
+def check_finite(value, name, error=ConfigError):
+    """``value`` as a ``float`` if it is a finite real number (not a bool)."""
+    if not _real(value):
+        raise error(f"{name} must be a finite number, not {value!r}")
+    return float(value)
+
+
+def check_positive(value, name, unit=None, error=ConfigError, shown=None):
+    """``value`` as a ``float`` if it is a finite real number above 0 (not a bool).
+
+    Message: "NAME must be a positive number[ of UNIT], not VALUE" (``shown``: the value as
+    the user gave it, a command-line text say).
+    """
+    if not _real(value) or not value > 0:
+        raise error(f"{name} must be a positive number{' of ' + unit if unit else ''}, "
+                    f"not {value if shown is None else shown!r}")
     return float(value)
 
 

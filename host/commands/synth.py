@@ -19,6 +19,7 @@ import json
 import os
 import sys
 
+from machine.checks import check_positive
 from machine.errors import ConfigError
 from machine.files import check_output_file, check_output_folder, write_atomic
 from host.commands.options import (add_machine_options, config_from_args, parse_lanes, parse_number,
@@ -88,9 +89,7 @@ def main(args):
         cfg = robot_io_config(cfg)
     lanes = _lanes_list(args.lanes)
     designs = [Design(cfg, n) for n in lanes]          # the machine's own refusal of bad lanes
-    freq = parse_number(args.freq, "freq", float)
-    if not 0 < freq < float("inf"):
-        raise ConfigError(f"freq must be a positive number of MHz, not {args.freq!r}")
+    freq = check_positive(parse_number(args.freq, "freq", float), "freq", "MHz", shown=args.freq)
     seed = parse_number(args.seed, "seed", int)
     from machine.protocol import check_modules
     modules = check_modules(parse_number(args.modules, "modules", int))

@@ -18,6 +18,7 @@ from importlib import resources
 
 import numpy as np
 
+from machine.checks import check_finite
 from machine.errors import FileFormatError
 from machine.files import json_bytes, parse_json, read_json
 
@@ -104,9 +105,7 @@ def point_in_polygon(px, py, poly):
 
 # parsing ------------------------------------------------------------------------------------
 def _number(v, field):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise WorldError(f"{field} must be a finite number, not {v!r}")
-    return float(v)
+    return check_finite(v, field, WorldError)
 
 
 def _point(v, field):

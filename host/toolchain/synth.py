@@ -34,7 +34,7 @@ import re
 import tempfile
 
 from machine import Design
-from machine.checks import check_int
+from machine.checks import check_int, check_positive
 
 from .parts import FitError, Part, check_fit, find_part
 from .reports import SynthReport, parse_nextpnr_log, parse_nextpnr_report, parse_yosys_stat
@@ -110,10 +110,8 @@ def synthesize(design, target="ice40", part=None, package=None, freq_mhz=100.0, 
     t, p = find_part(target, part)
     if package is not None:
         p = Part(p.name, p.title, p.flag, str(package))
-    if isinstance(freq_mhz, bool) or not isinstance(freq_mhz, (int, float)) \
-            or not 0 < freq_mhz < float("inf"):
-        raise SynthError(f"freq must be a positive number of MHz, not {freq_mhz!r}")
-    run = _Run(design, modules, t, p, float(freq_mhz), check_int(seed, "seed", error=SynthError))
+    freq = check_positive(freq_mhz, "freq", "MHz", SynthError)
+    run = _Run(design, modules, t, p, freq, check_int(seed, "seed", error=SynthError))
     from hdl.verilog import DEFAULT_NAME, convert  # Amaranth only when synthesising
     text = convert(design, modules=modules)      # (refuses a bad module count)
     run.top = DEFAULT_NAME
