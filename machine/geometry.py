@@ -5,16 +5,30 @@ Cell index in raster order is ``i = x + X*(y + Y*z)`` (x fastest).  Directions a
 """
 
 import re
+from enum import IntEnum
 
 import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["E", "W", "N", "S", "T", "B", "DIR_NAMES", "DIR_VECTORS", "opp", "Box",
+__all__ = ["Direction", "E", "W", "N", "S", "T", "B", "DIR_NAMES", "DIR_VECTORS", "opp", "Box",
            "parse_size", "MAX_CELLS"]
 
-E, W, N, S, T, B = range(6)
-DIR_NAMES = ("E", "W", "N", "S", "T", "B")
+
+class Direction(IntEnum):
+    """The six directions of a cell's neighbours (``opp(d) = d ^ 1``)."""
+
+    E = 0       # +x
+    W = 1       # -x
+    N = 2       # +y
+    S = 3       # -y
+    T = 4       # +z
+    B = 5       # -z
+
+
+#: the directions as plain ints, for array code
+E, W, N, S, T, B = (int(d) for d in Direction)
+DIR_NAMES = tuple(d.name for d in Direction)
 DIR_VECTORS = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 #: largest box the toolkit accepts (the CBM's module was 24**3 = 13,824 cells)
 MAX_CELLS = 1 << 20

@@ -36,22 +36,38 @@ Machine -> host (``SYNC = DEVICE_SYNC``, 0xA5):
 Sequence numbers count frames modulo 256, separately for each direction, from 0.
 """
 
-__all__ = ["HOST_SYNC", "DEVICE_SYNC", "CMD", "RACK", "RESET", "DATA", "DATA_LAST", "CACK",
+from enum import IntEnum
+
+__all__ = ["HOST_SYNC", "DEVICE_SYNC", "HostFrame", "DeviceFrame", "CMD", "RACK", "RESET",
+           "DATA", "DATA_LAST", "CACK",
            "CNAK", "RESET_ACK", "FRAME_WORDS", "TIMEOUT_BITS", "crc16", "encode_frame",
            "FrameDecoder"]
 
 HOST_SYNC = 0x5A
 DEVICE_SYNC = 0xA5
-# host -> machine frame types
-CMD = 0x01
-RACK = 0x02
-RESET = 0x03
-# machine -> host frame types
-DATA = 0x10
-DATA_LAST = 0x11
-CACK = 0x20
-CNAK = 0x21
-RESET_ACK = 0x22
+
+
+class HostFrame(IntEnum):
+    """The frame types the host sends."""
+
+    CMD = 0x01
+    RACK = 0x02
+    RESET = 0x03
+
+
+class DeviceFrame(IntEnum):
+    """The frame types the machine sends."""
+
+    DATA = 0x10
+    DATA_LAST = 0x11
+    CACK = 0x20
+    CNAK = 0x21
+    RESET_ACK = 0x22
+
+
+#: the frame types as plain ints, for the gateware's case patterns
+CMD, RACK, RESET = (int(k) for k in HostFrame)
+DATA, DATA_LAST, CACK, CNAK, RESET_ACK = (int(k) for k in DeviceFrame)
 #: words per frame at most (a parameter of the gateware; this is its default)
 FRAME_WORDS = 16
 #: a frame with no byte for this many bit times is abandoned (NAK)
