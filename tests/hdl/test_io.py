@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from machine import MachineConfig
+from machine import Design, MachineConfig
 from hdl.io import io_table
 
 from gateware_check import check_machine, chromosomes_for
