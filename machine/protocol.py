@@ -154,7 +154,7 @@ def check_channels(config):
     """Refuse channels whose sums could overflow a 32-bit response word."""
     limit = max_channel_cells(config)
     a = activity_max(config)
-    why = (f" (neuron_activity {config.neuron_activity!r}: a cell adds up to +-{a} a step, "
+    why = (f" (neuron_activity {config.neuron_activity.value!r}: a cell adds up to +-{a} a step, "
            f"+-{2 * a} in the first after WRITE_PHENOTYPE)") if a > 1 else ""
     for k, ch in enumerate(config.channels):
         if len(ch) > limit:
