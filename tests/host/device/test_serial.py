@@ -8,8 +8,7 @@ import pytest
 
 from machine import serial_format as fmt
 from host.device import DeviceBackend, DeviceError, open_device
-from host.device.registry import check_device
-from host.device.serial import parse_serial_spec
+from host.device.spec import DeviceSpec
 from host.device.verilator_serial import ByteFaults, VerilatedSerial
 from host.robot.episode import EpisodeParams, evaluate
 from host.robot.interface import BrainInterface, InterfaceParams
@@ -43,13 +42,15 @@ def test_frames_round_trip_and_damage_is_seen():
 
 
 def test_serial_spec():
-    assert parse_serial_spec("serial:/dev/ttyUSB1@3000000") == ("/dev/ttyUSB1", 3000000)
-    assert parse_serial_spec("serial:socket://127.0.0.1:4000") == ("socket://127.0.0.1:4000", 115200)
-    assert check_device("serial:COM3@9600") == "serial:COM3@9600"
+    spec = DeviceSpec.parse("serial:/dev/ttyUSB1@3000000")
+    assert (spec.ports, spec.baud) == (("/dev/ttyUSB1",), 3000000)
+    spec = DeviceSpec.parse("serial:socket://127.0.0.1:4000")
+    assert (spec.ports, spec.baud) == (("socket://127.0.0.1:4000",), 115200)
+    assert DeviceSpec.parse("serial:COM3@9600").name == "serial:COM3@9600"
     with pytest.raises(DeviceError, match="the baud rate after '@' must be a positive integer"):
-        check_device("serial:/dev/ttyUSB0@fast")
+        DeviceSpec.parse("serial:/dev/ttyUSB0@fast")
     with pytest.raises(DeviceError, match="names no port"):
-        parse_serial_spec("serial:")
+        DeviceSpec.parse("serial:")
 
 
 def test_a_port_with_no_machine_is_one_clear_error(small_config):
