@@ -31,6 +31,8 @@ the cell from the neighbour's type, gate, sig and growth mask, so a sweep only h
 carry raw neighbour state.
 """
 
+from types import SimpleNamespace
+
 from amaranth import *
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
@@ -165,6 +167,9 @@ class Cell(wiring.Component):
     drive_bits = property(lambda self: self._drive_bits)
     stages = property(lambda self: self._stages)
     latency = property(lambda self: self._stages)
+    _layout = property(lambda self: state_layout(self._preset.acc_bits))
+    #: width of ``acc + drive``
+    _acc_drive_bits = property(lambda self: max(self._preset.acc_bits, self._drive_bits + 1) + 1)
 
     def elaborate(self, platform):
         # Four small blocks written as expressions (what the neighbours send, the weighted
@@ -176,42 +181,19 @@ class Cell(wiring.Component):
         # changes, so a signal that the same logic both drives and reads makes it run twice;
         # and what is registered at a cut is computed by the clock edge itself, once.)
         m = Module()
+        cut = _Cuts(m, CUTS[self._stages])
+        x = self._rx_stage(cut)
+        x = self._sum_stage(cut, x)
+        x = self._acc_stage(cut, x)
+        self._outputs(m, x)
+        return m
+
+    def _rx_stage(self, cut):
+        """What the neighbours send and the neuron's weighted terms, through the ``rx`` cut."""
         p = self._preset
-        cuts = CUTS[self._stages]
-        layout = state_layout(p.acc_bits)
-        counter = [0]
-
-        def cut(name, value, shape):
-            """``value`` itself, or registered when the cut ``name`` is a pipeline rank."""
-            if name not in cuts:
-                return value
-            counter[0] += 1
-            reg = Signal(shape, name=f"{name}_{counter[0]}", reset_less=True)
-            m.d.sync += reg.eq(value)
-            return reg
-
-        def cut_each(name, values, shape):
-            """A list of values, each of ``shape``, itself or registered (one array register)."""
-            if name not in cuts:
-                return values
-            counter[0] += 1
-            reg = Signal(data.ArrayLayout(shape, len(values)), name=f"{name}_{counter[0]}",
-                         reset_less=True)
-            m.d.sync += [reg[i].eq(v) for i, v in enumerate(values)]
-            return [reg[i] for i in range(len(values))]
-
-        def cut_valid(name, value):
-            if name not in cuts:
-                return value
-            reg = Signal(name=f"{name}_valid")
-            m.d.sync += reg.eq(value)
-            return reg
-
-        own, sign, drive, signal, valid = self.own, self.sign, self.drive, self.signal, self.valid
-
-        # --- what the neighbours send; the neuron's weighted terms ----------------------
+        sign = self.sign
         a_in, d_in, inp = self._receive()
-        g = own.gate
+        g = self.own.gate
         terms = []
         for d in range(6):
             is_axon_dir = g == d
@@ -219,21 +201,24 @@ class Cell(wiring.Component):
                 is_axon_dir = is_axon_dir | (g == (d ^ 1))
             w = Mux(sign[d], inp[d], -inp[d]) if p.sign_mask else inp[d]
             terms.append(Mux(is_axon_dir, 0, w))
+        return SimpleNamespace(
+            valid=cut.valid("rx", self.valid),
+            own=cut.reg("rx", self.own, self._layout),
+            drive=cut.reg("rx", self.drive, self._drive_bits),
+            signal=cut.reg("rx", self.signal, 1),
+            a_in=cut.reg("rx", a_in, 6),
+            d_in=cut.reg("rx", d_in, 6),
+            inp=cut.each("rx", inp, signed(2)),
+            terms=cut.each("rx", terms, signed(3)),
+        )
 
-        valid = cut_valid("rx", valid)
-        own = cut("rx", own, layout)
-        drive = cut("rx", drive, self._drive_bits)
-        signal = cut("rx", signal, 1)
-        a_in = cut("rx", a_in, 6)
-        d_in = cut("rx", d_in, 6)
-        inp = cut_each("rx", inp, signed(2))
-        terms = cut_each("rx", terms, signed(3))
-
-        # --- the sums, the growth update, the axon's and dendrite's new sig -------------
+    def _sum_stage(self, cut, x):
+        """The sums, the growth update and the axon's and dendrite's new sig, through the
+        ``sum`` cut."""
+        own, inp, a_in, d_in = x.own, x.inp, x.a_in, x.d_in
         g = own.gate
-        s_neuron = tree_sum(terms)
-        acc_bits = max(p.acc_bits, self._drive_bits + 1) + 1
-        acc_drive = own.acc + drive
+        s_neuron = tree_sum(x.terms)
+        acc_drive = own.acc + x.drive
         # dendrite: clamp(sum of the inputs from d != gate, -1, 1)
         total = tree_sum(Mux(g == d, 0, inp[d]) for d in range(6))
         sig_dend = Mux(total > 0, 1, Mux(total < 0, -1, 0))
@@ -248,65 +233,73 @@ class Cell(wiring.Component):
         g_type = Mux(to_axon, AXON, Mux(to_dend, DENDRITE, own.type))
         g_gate = Mux(to_axon, _encode(a_in), Mux(to_dend, _encode(d_in), own.gate))
         g_changed = to_axon | to_dend
+        return SimpleNamespace(
+            valid=cut.valid("sum", x.valid),
+            own=cut.reg("sum", own, self._layout),
+            signal=cut.reg("sum", x.signal, 1),
+            s_neuron=cut.reg("sum", s_neuron, signed(INP_SUM_BITS)),
+            acc_drive=cut.reg("sum", acc_drive, signed(self._acc_drive_bits)),
+            sig_dend=cut.reg("sum", sig_dend, signed(2)),
+            sig_axon=cut.reg("sum", sig_axon, signed(2)),
+            g_type=cut.reg("sum", g_type, 2),
+            g_gate=cut.reg("sum", g_gate, 3),
+            g_changed=cut.reg("sum", g_changed, 1),
+        )
 
-        valid = cut_valid("sum", valid)
-        own = cut("sum", own, layout)
-        signal = cut("sum", signal, 1)
-        s_neuron = cut("sum", s_neuron, signed(INP_SUM_BITS))
-        acc_drive = cut("sum", acc_drive, signed(acc_bits))
-        sig_dend = cut("sum", sig_dend, signed(2))
-        sig_axon = cut("sum", sig_axon, signed(2))
-        g_type = cut("sum", g_type, 2)
-        g_gate = cut("sum", g_gate, 3)
-        g_changed = cut("sum", g_changed, 1)
-
-        # --- the neuron's accumulator ---------------------------------------------------
-        raw_bits = acc_bits + 2
-        raw = acc_drive + s_neuron
-
-        valid = cut_valid("acc", valid)
-        own = cut("acc", own, layout)
-        signal = cut("acc", signal, 1)
-        raw = cut("acc", raw, signed(raw_bits))
-        s_neuron = cut("acc", s_neuron, signed(INP_SUM_BITS))
-        sig_dend = cut("acc", sig_dend, signed(2))
-        sig_axon = cut("acc", sig_axon, signed(2))
-        g_type = cut("acc", g_type, 2)
-        g_gate = cut("acc", g_gate, 3)
-        g_changed = cut("acc", g_changed, 1)
-
+    def _acc_stage(self, cut, x):
+        """The neuron's accumulator: its raw sum through the ``acc`` cut, then the saturated
+        value and the fire and keep comparisons."""
+        p = self._preset
+        raw = x.acc_drive + x.s_neuron
+        y = SimpleNamespace(
+            valid=cut.valid("acc", x.valid),
+            own=cut.reg("acc", x.own, self._layout),
+            signal=cut.reg("acc", x.signal, 1),
+            raw=cut.reg("acc", raw, signed(self._acc_drive_bits + 2)),
+            s_neuron=cut.reg("acc", x.s_neuron, signed(INP_SUM_BITS)),
+            sig_dend=cut.reg("acc", x.sig_dend, signed(2)),
+            sig_axon=cut.reg("acc", x.sig_axon, signed(2)),
+            g_type=cut.reg("acc", x.g_type, 2),
+            g_gate=cut.reg("acc", x.g_gate, 3),
+            g_changed=cut.reg("acc", x.g_changed, 1),
+        )
         # acc' = sat(raw); fire when acc' > threshold, keep acc' when acc' >= reset_below.
         # The two comparisons of acc' are made on raw, beside the saturation (a constant
         # bound inside the accumulator's range compares the same on raw and on sat(raw)).
-        acc_sat = Mux(raw > p.acc_max, p.acc_max, Mux(raw < p.acc_min, p.acc_min, raw))
-        fire = _sat_compare(raw, p.threshold + 1, p.acc_min, p.acc_max)
-        keep = _sat_compare(raw, p.reset_below, p.acc_min, p.acc_max)
+        raw = y.raw
+        y.acc_sat = Mux(raw > p.acc_max, p.acc_max, Mux(raw < p.acc_min, p.acc_min, raw))
+        y.fire = _sat_compare(raw, p.threshold + 1, p.acc_min, p.acc_max)
+        y.keep = _sat_compare(raw, p.reset_below, p.acc_min, p.acc_max)
+        return y
 
-        # --- the outputs ----------------------------------------------------------------
+    def _outputs(self, m, x):
+        """The output words: the growth and signaling results and ``next``, ``changed``,
+        ``out_valid``, ``inp_sum``."""
+        layout = self._layout
+        own, fire = x.own, x.fire
         # signaling: a neuron fires (sig 1, acc 0) or keeps acc' (sig 0) or resets (both
         # 0); an axon or dendrite takes its new sig (acc 0); a blank stays all zero but
         # for its type and gate
         is_neuron = own.type == NEURON
         s_sig = Mux(is_neuron, fire,
-                    Mux(own.type == AXON, sig_axon, Mux(own.type == DENDRITE, sig_dend, 0)))
-        s_acc = Mux(is_neuron & ~fire & keep, acc_sat, 0)
+                    Mux(own.type == AXON, x.sig_axon, Mux(own.type == DENDRITE, x.sig_dend, 0)))
+        s_acc = Mux(is_neuron & ~fire & x.keep, x.acc_sat, 0)
 
         def word(**fields):
             """A state word of the given fields, as one value."""
             return Cat(*(_fit(fields[k], Shape.cast(layout[k].shape).width)
                          for k in sorted(fields, key=lambda k: layout[k].offset)))
 
-        grow_word = word(type=g_type, gate=g_gate, sig=own.sig, acc=own.acc)
+        grow_word = word(type=x.g_type, gate=x.g_gate, sig=own.sig, acc=own.acc)
         signal_word = word(type=own.type, gate=own.gate, sig=s_sig, acc=s_acc)
         m.d.comb += [
             self.grow_next.eq(grow_word),
             self.signal_next.eq(signal_word),
-            self.next.eq(Mux(signal, signal_word, grow_word)),
-            self.changed.eq(valid & g_changed),
-            self.out_valid.eq(valid),
-            self.inp_sum.eq(s_neuron),
+            self.next.eq(Mux(x.signal, signal_word, grow_word)),
+            self.changed.eq(x.valid & x.g_changed),
+            self.out_valid.eq(x.valid),
+            self.inp_sum.eq(x.s_neuron),
         ]
-        return m
 
     def _receive(self):
         """What the six neighbours send: growth signals ``a_in``/``d_in`` and signals ``inp``.
@@ -342,6 +335,41 @@ class Cell(wiring.Component):
         a_in = Cat(*a_bits) & self.tick_a.replicate(6)
         d_in = Cat(*d_bits) & self.tick_d.replicate(6)
         return a_in, d_in, inp
+
+
+class _Cuts:
+    """The cut points of one ``Cell`` elaboration: at a cut point a value is itself, or
+    a register of its own when the cut is one of ``cuts`` (registers numbered in order)."""
+
+    def __init__(self, m, cuts):
+        self._m, self._cuts, self._count = m, cuts, 0
+
+    def reg(self, name, value, shape):
+        """``value`` itself, or registered when the cut ``name`` is a pipeline rank."""
+        if name not in self._cuts:
+            return value
+        self._count += 1
+        reg = Signal(shape, name=f"{name}_{self._count}", reset_less=True)
+        self._m.d.sync += reg.eq(value)
+        return reg
+
+    def each(self, name, values, shape):
+        """A list of values, each of ``shape``, itself or registered (one array register)."""
+        if name not in self._cuts:
+            return values
+        self._count += 1
+        reg = Signal(data.ArrayLayout(shape, len(values)), name=f"{name}_{self._count}",
+                     reset_less=True)
+        self._m.d.sync += [reg[i].eq(v) for i, v in enumerate(values)]
+        return [reg[i] for i in range(len(values))]
+
+    def valid(self, name, value):
+        """The valid bit, itself or registered (with a reset) at the cut ``name``."""
+        if name not in self._cuts:
+            return value
+        reg = Signal(name=f"{name}_valid")
+        self._m.d.sync += reg.eq(value)
+        return reg
 
 
 def _fields_equal(word, base, layout, fields):

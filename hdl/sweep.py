@@ -43,6 +43,8 @@ so a pass takes ``W + R + design.pipeline_stages`` cycles from the ``start`` str
 set when any cell changed type during the pass.
 """
 
+from types import SimpleNamespace
+
 from amaranth import *
 from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory, ReadPort, WritePort
@@ -155,25 +157,34 @@ class Sweep(wiring.Component):
     centre_delay = property(lambda self: self._centre)
 
     def elaborate(self, platform):
+        # the stages of the module's table, in pipeline order (``p``: the pass's parameters)
         m = Module()
-        cfg = self._config
-        preset = cfg.preset
-        X, Y, Z = cfg.size
-        L = self._lanes
-        W = self._words
-        R = self._centre
-        P = X // L
-        ctl = self.ctl
+        p = self._pass_control(m)
+        rd_valid = self._addresses(m)
+        rdr_valid, rdr_pheno, rdr_geno = self._read_data(m, rd_valid)
+        on_lattice = self._seed_lattice(m, rdr_valid)
+        window = self._fetch(m, p, rdr_valid, rdr_pheno, rdr_geno, on_lattice)
+        from_window, win_addr = self._window_io(m, window)
+        lanes, out_tag = self._cell_lanes(m, p, window, from_window, win_addr)
+        wb_changed = self._write_back(m, p, lanes, out_tag)
+        self._change_detection(m, wb_changed)
+        return m
 
-        # --- pass control: the pass's parameters, latched at its start --------------------
+    def _pass_control(self, m):
+        """The pass's parameters (``p_``), latched at its start, and ``active`` (``ctl.busy``)."""
+        ctl = self.ctl
         active = Signal()
         p_init, p_signal, p_tick_a, p_tick_d = Signal(), Signal(), Signal(), Signal()
         with m.If(ctl.start):
             m.d.sync += [active.eq(1), p_init.eq(ctl.init), p_signal.eq(ctl.signal),
                          p_tick_a.eq(ctl.tick_a), p_tick_d.eq(ctl.tick_d)]
         m.d.comb += ctl.busy.eq(active)
+        return SimpleNamespace(active=active, init=p_init, signal=p_signal,
+                               tick_a=p_tick_a, tick_d=p_tick_d)
 
-        # --- rd_: address generation ----------------------------------------------------
+    def _addresses(self, m):
+        """``rd_``: the read address, issued to both memories; returns its valid bit."""
+        ctl, W = self.ctl, self._words
         rd_valid = Signal()
         rd_addr = Signal(range(W))
         with m.If(ctl.start):
@@ -186,19 +197,25 @@ class Sweep(wiring.Component):
             self.pheno_rd.addr.eq(rd_addr), self.pheno_rd.en.eq(1),
             self.geno_rd.addr.eq(rd_addr), self.geno_rd.en.eq(1),
         ]
+        return rd_valid
 
-        # --- mem_, rdr_: the read data and its output register(s) -------------------------
+    def _read_data(self, m, rd_valid):
+        """``mem_``, ``rdr_``: the read data and its output register(s), with the valid bit."""
         mem_valid = Signal()
         m.d.sync += mem_valid.eq(rd_valid)
         rdr_pheno = delay(m, self.pheno_rd.data.as_value(), self._read_stages - 1, "rdr_pheno")
         rdr_geno = delay(m, self.geno_rd.data.as_value(), self._read_stages - 1, "rdr_geno")
         rdr_valid = delay(m, mem_valid, self._read_stages - 1, "rdr_valid", reset_less=False)
-        rdr_pheno = self._pheno_row(rdr_pheno)
-        rdr_geno = self._geno_row(rdr_geno)
+        return rdr_valid, self._pheno_row(rdr_pheno), self._geno_row(rdr_geno)
 
-        # seed lattice of the word at rdr_ (only used on growth tick 0): counters of x, y, z
-        # modulo the lattice, advanced by the valid bit that comes with the word
-        sx, sy, sz = preset.seed_lattice
+    def _seed_lattice(self, m, rdr_valid):
+        """Which lanes of the word at ``rdr_`` lie on the seed lattice (used only on growth
+        tick 0): counters of x, y, z modulo the lattice, advanced by the word's valid bit."""
+        ctl = self.ctl
+        X, Y, _ = self._config.size
+        L = self._lanes
+        P = X // L
+        sx, sy, sz = self._config.preset.seed_lattice
         on_lattice = Const((1 << L) - 1, L)
         if (sx, sy, sz) != (1, 1, 1):
             fe_xw = Signal(range(max(P, 2)))
@@ -226,13 +243,18 @@ class Sweep(wiring.Component):
             # lane l has x = xw*L + l: on the lattice when (xm + l) % sx == 0
             on_lattice = Cat(*((fe_xm == ((-l) % sx)) & (fe_ym == 0) & (fe_zm == 0)
                                for l in range(L)))
+        return on_lattice
 
-        # --- fe_: fetched words, seed initialisation ------------------------------------
-        # The window's input port is the fe_ register: the word read, or on growth tick 0
-        # the seed state (neuron where NS is set on the lattice, gate G mod 6 from a table).
+    def _fetch(self, m, p, rdr_valid, rdr_pheno, rdr_geno, on_lattice):
+        """``fe_``: the window, whose input port is the fe_ register: the word read, or on
+        growth tick 0 the seed state (a neuron where NS is set on the lattice, gate G mod 6
+        from a table)."""
+        cfg = self._config
+        preset = cfg.preset
+        L = self._lanes
         m.submodules.window = window = Window(cfg.size, L, preset.wrap, self._state,
                                               preset.segment_bits)
-        assert window.centre_delay == R
+        assert window.centre_delay == self._centre
         fe_valid = Signal()
         m.d.sync += fe_valid.eq(rdr_valid)
         m.d.comb += window.i_valid.eq(fe_valid)
@@ -244,7 +266,7 @@ class Sweep(wiring.Component):
             mod6_rd = mod6.read_port(domain="comb")
             m.d.comb += mod6_rd.addr.eq(seg[:6])
             m.d.sync += fe.seg.eq(seg)
-            with m.If(p_init):
+            with m.If(p.init):
                 with m.If(seg[6] & on_lattice[l]):
                     m.d.sync += [fe.state.type.eq(NEURON), fe.state.gate.eq(mod6_rd.data)]
                 with m.Else():
@@ -252,10 +274,14 @@ class Sweep(wiring.Component):
                 m.d.sync += [fe.state.acc.eq(0), fe.state.sig.eq(0)]
             with m.Else():
                 m.d.sync += fe.state.eq(rdr_pheno[l])
+        return window
 
-        # --- win_: the window centre, its neighbours; the I/O unit looks up the drives ----
+    def _window_io(self, m, window):
+        """``win_``: the centre word's address, and the I/O unit's view of it (``io_valid``,
+        ``io_addr``); returns the wires' module and the address."""
+        ctl = self.ctl
         win_valid = window.valid
-        win_addr = Signal(range(W + 1))
+        win_addr = Signal(range(self._words + 1))
         # what the window's outputs feed (the lanes' inputs, io_valid) are wires of a module
         # of their own: Amaranth's simulator runs a module's combinational logic again in
         # every delta cycle in which one of its inputs changes, and the window's outputs
@@ -271,13 +297,17 @@ class Sweep(wiring.Component):
             m.d.sync += win_addr.eq(0)
         with m.Elif(win_valid):
             m.d.sync += win_addr.eq(win_addr + 1)
+        return from_window, win_addr
 
-        # --- cell_: the lanes, fed from the window's multiplexers; rule_stages ranks -------
-        # The word's address and channel masks travel beside it as a tag, through as many
-        # registers as the lanes take.
+    def _cell_lanes(self, m, p, window, from_window, win_addr):
+        """``cell_``: the ``L`` lanes, fed from the window's multiplexers, and the tag (the
+        word's address, last flag and channel masks) through as many registers."""
+        preset = self._config.preset
+        W = self._words
+        win_valid = window.valid
         lanes = []
-        for l in range(L):
-            lane = Cell(preset, cfg.drive_bits, self._rule_stages)
+        for l in range(self._lanes):
+            lane = Cell(preset, self._config.drive_bits, self._rule_stages)
             m.submodules[f"cell{l}"] = lane
             lanes.append(lane)
             own = window.own[l]
@@ -289,15 +319,21 @@ class Sweep(wiring.Component):
             ]
             m.d.comb += [
                 lane.drive.eq(self.io_drive[l]),
-                lane.tick_a.eq(p_tick_a), lane.tick_d.eq(p_tick_d), lane.signal.eq(p_signal),
+                lane.tick_a.eq(p.tick_a), lane.tick_d.eq(p.tick_d), lane.signal.eq(p.signal),
             ]
         win_last = Signal()
         m.d.comb += win_last.eq(win_addr == W - 1)
         out_tag = delay(m, Cat(win_addr, win_last, self.io_masks), lanes[0].latency, "cell_tag")
+        return lanes, out_tag
 
-        # --- wb_: write-back ------------------------------------------------------------
+    def _write_back(self, m, p, lanes, out_tag):
+        """``wb_``: the results' registers, written back; the channel contributions; ``done``
+        (which ends the pass).  Returns the word's growth-change flag."""
+        ctl = self.ctl
+        cfg = self._config
+        L = self._lanes
         wb_valid = Signal()
-        wb_addr = Signal(range(W + 1))
+        wb_addr = Signal(range(self._words + 1))
         wb_last = Signal()
         wb_masks = Signal(self._mask_bits)
         wb_state = Signal(self._pheno_row)
@@ -305,7 +341,7 @@ class Sweep(wiring.Component):
         m.d.sync += [
             wb_valid.eq(lanes[0].out_valid),
             Cat(wb_addr, wb_last, wb_masks).eq(out_tag),
-            wb_changed.eq(~p_signal & Cat(*(lane.changed for lane in lanes)).any()),
+            wb_changed.eq(~p.signal & Cat(*(lane.changed for lane in lanes)).any()),
         ]
         for l, lane in enumerate(lanes):
             m.d.sync += wb_state[l].eq(lane.next)
@@ -325,17 +361,19 @@ class Sweep(wiring.Component):
             self.pheno_wr.addr.eq(wb_addr),
             self.pheno_wr.data.eq(wb_state),
             self.pheno_wr.en.eq(wb_valid),
-            self.wb_valid.eq(wb_valid & p_signal),
+            self.wb_valid.eq(wb_valid & p.signal),
             self.wb_masks.eq(wb_masks),
         ]
         with m.If(done):
-            m.d.sync += active.eq(0)
+            m.d.sync += p.active.eq(0)
+        return wb_changed
 
-        # growth-change detection over the pass
+    def _change_detection(self, m, wb_changed):
+        """``ctl.changed``: whether any word of the pass changed a cell's type (growth)."""
+        ctl = self.ctl
         changed_acc = Signal()
         with m.If(ctl.start):
             m.d.sync += changed_acc.eq(0)
         with m.Elif(wb_changed):
             m.d.sync += changed_acc.eq(1)
         m.d.comb += ctl.changed.eq(changed_acc | wb_changed)
-        return m
