@@ -41,7 +41,7 @@ from .errors import CbmError, FileFormatError
 __all__ = ["read_bytes", "read_json", "parse_json", "read_jsonl", "read_npz", "write_atomic", "write_json",
            "write_npz", "atomic_output", "remove_stale_temporaries", "check_output_file",
            "check_output_folder", "write_points", "KILL_ENV", "json_bytes", "npz_bytes",
-           "JSON_NUMBER_BYTES", "JSON_SPACE_BYTES", "JSON_HEADER_BYTES"]
+           "JSON_NUMBER_BYTES", "JSON_SPACE_BYTES", "JSON_HEADER_BYTES", "sync_path"]
 
 #: environment variable: SIGKILL this process at the N-th write point (crash tests)
 KILL_ENV = "CBM_KILL_AT_WRITE_POINT"
@@ -302,9 +302,11 @@ def _write_point():
         os.kill(os.getpid(), getattr(signal, "SIGKILL", signal.SIGTERM))
 
 
-def _sync_folder(folder):
+def sync_path(path):
+    """``fsync`` a file or a folder (its entries: a rename into it is then durable); a path
+    that cannot be opened or synced is left as it is."""
     try:
-        fd = os.open(folder, os.O_RDONLY)
+        fd = os.open(path, os.O_RDONLY)
     except OSError:
         return
     try:
@@ -345,7 +347,7 @@ def atomic_output(path):
             pass
         raise
     _write_point()
-    _sync_folder(folder)
+    sync_path(folder)
 
 
 def write_atomic(path, data):

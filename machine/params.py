@@ -19,7 +19,7 @@ from .checks import check_choice, check_int, check_number, check_probability, kn
 from .errors import ConfigError
 
 __all__ = ["Params", "Spec", "param", "checker", "integer", "number", "probability", "choice",
-           "flag", "nested", "params_of"]
+           "flag", "nested", "params_of", "json_value"]
 
 
 @dataclass(frozen=True)
@@ -119,13 +119,15 @@ def params_of(cls):
     return [(f, f.metadata["param"]) for f in fields(cls) if "param" in f.metadata]
 
 
-def _jsonable(v):
+def json_value(v):
+    """A parameter's value in the JSON form: a nested class (or a value with ``to_dict``) as
+    a mapping, an enumeration by its value, a tuple as a list."""
     if hasattr(v, "to_dict"):                  # a parameter class, or a value with a JSON form
         return v.to_dict()
     if isinstance(v, Enum):
         return v.value
     if isinstance(v, tuple):
-        return [_jsonable(x) for x in v]
+        return [json_value(x) for x in v]
     return v
 
 
@@ -152,7 +154,7 @@ class Params:
 
     def to_dict(self):
         skip = set(self._omitted())
-        return {f.name: _jsonable(getattr(self, f.name)) for f in fields(self) if f.name not in skip}
+        return {f.name: json_value(getattr(self, f.name)) for f in fields(self) if f.name not in skip}
 
     @classmethod
     def from_dict(cls, d):

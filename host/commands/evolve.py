@@ -8,7 +8,7 @@ continues an interrupted run exactly; results do not depend on ``--workers`` or 
 import os
 
 from machine.errors import ConfigError
-from machine.params import Params
+from machine.params import json_value
 from host.device import DEVICES
 from host.evolution.champion import run_champion
 from host.evolution.champion import VALIDATION_TRIALS
@@ -16,8 +16,8 @@ from host.evolution.experiment import SENSING_TRIALS, EvolutionConfig, run_evolu
 from host.evolution.runfolder import GENERATION_FOLDERS, RunFolder, RunFolderError
 from host.evolution.cluster import DEFAULT_TIMEOUT
 from host.evolution.experiment import check_dask_timeout
-from host.commands.options import (add_lanes_option, add_param_options, default_text,
-                                   device_from_args, param_options, params_from_options)
+from host.commands.options import (add_lanes_option, add_param_options, device_from_args,
+                                   param_options, params_from_options)
 
 #: the options that set the experiment: every parameter of ``EvolutionConfig`` (and of the
 #: parameter classes inside it) declared with ``option=True``, as ``(dest, path, spec, owner)``
@@ -59,8 +59,7 @@ def _recorded(doc, path, owner):
         doc = doc[k]
     if path[-1] in doc:
         return doc[path[-1]]
-    value = owner.default_of(path[-1])
-    return value.to_dict() if isinstance(value, Params) else default_text(value)
+    return json_value(owner.default_of(path[-1]))
 
 
 def _shown(value):

@@ -30,7 +30,7 @@ except ImportError:                          # (not on Windows: no lock, the ren
 
 from machine.checks import check_int
 from machine.errors import CbmError
-from machine.files import read_json, write_json
+from machine.files import read_json, sync_path, write_json
 
 from .base import DeviceError
 from .protocol import Protocol
@@ -99,16 +99,6 @@ def _complete(entry):
     if ok:
         _VERIFIED.add(lib)
     return ok
-
-
-def _fsync(path):
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def _alive(pid):
@@ -185,7 +175,7 @@ def _install(staged, final):
             os.rename(final, os.path.join(aside, key))
             shutil.rmtree(aside, ignore_errors=True)
         os.rename(staged, final)
-        _fsync(folder)
+        sync_path(folder)
 
 
 def build_library(design, quiet=True, serial=None, modules=1):
@@ -232,12 +222,12 @@ def build_library(design, quiet=True, serial=None, modules=1):
         staged = tempfile.mkdtemp(prefix=f".stage-{os.getpid()}-", dir=folder)
         for name in (LIBRARY, f"{top}.v"):
             shutil.copyfile(os.path.join(work, name), os.path.join(staged, name))
-            _fsync(os.path.join(staged, name))
+            sync_path(os.path.join(staged, name))
         built = os.path.join(staged, LIBRARY)
         write_json(os.path.join(staged, ENTRY_FILE),
                    {"library": LIBRARY, "bytes": os.path.getsize(built), "sha256": _sha256(built),
                     "verilator": version, "top": top})
-        _fsync(staged)
+        sync_path(staged)
         _install(staged, final)
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -26,6 +26,7 @@ from host.robot.episode import EpisodeParams
 from host.robot.interface import BrainInterface, InterfaceParams
 from host.robot.world import load_world
 from repo_paths import VECTORS
+from snapshots import snapshot
 
 #: examples per property (``CBM_BAD_INPUT_EXAMPLES=2000`` for a long hunt)
 EXAMPLES = int(os.environ.get("CBM_BAD_INPUT_EXAMPLES", "25"))
@@ -55,18 +56,6 @@ def pristine(tmp_path_factory):
     return root
 
 
-def _snapshot(folder):
-    out = {}
-    for base, dirs, names in os.walk(folder):
-        for d in dirs:
-            out[os.path.relpath(os.path.join(base, d), folder) + "/"] = b""
-        for n in names:
-            p = os.path.join(base, n)
-            with open(p, "rb") as f:
-                out[os.path.relpath(p, folder)] = f.read()
-    return out
-
-
 def _call(folder, argv):
     """``(status, stdout, stderr)`` of ``cbm ARGV`` run in ``folder``."""
     out, err = io.StringIO(), io.StringIO()
@@ -89,14 +78,14 @@ def _workspace(pristine):
 
 def _refused(folder, argv, *names):
     """Run ``cbm ARGV``: status 2, one stderr line naming one of ``names``, nothing changed."""
-    before = _snapshot(folder)
+    before = snapshot(folder)
     rc, out, err = _call(folder, argv)
     lines = err.strip().splitlines()
     assert rc == 2, (argv, rc, out[-300:], err[-600:])
     assert len(lines) == 1 and "Traceback" not in err, lines
     assert lines[0].startswith(f"cbm {argv[0]}: error: ") or lines[0].startswith("cbm: error: "), lines
     assert any(n in lines[0] for n in names), (names, lines[0])
-    assert _snapshot(folder) == before, "a file was created or changed"
+    assert snapshot(folder) == before, "a file was created or changed"
     return lines[0]
 
 
@@ -627,24 +616,6 @@ for folder, argv in json.loads(sys.argv[1]):
 """
 
 
-def _lsnapshot(folder):
-    """``_snapshot`` that never opens a special file: a link is its target, a FIFO its kind."""
-    out = {}
-    for base, dirs, names in os.walk(folder):
-        for d in dirs:
-            out[os.path.relpath(os.path.join(base, d), folder) + "/"] = b""
-        for n in names:
-            p = os.path.join(base, n)
-            if os.path.islink(p):
-                out[os.path.relpath(p, folder)] = ("link", os.readlink(p))
-            elif not os.path.isfile(p):
-                out[os.path.relpath(p, folder)] = ("special", os.lstat(p).st_mode)
-            else:
-                with open(p, "rb") as f:
-                    out[os.path.relpath(p, folder)] = f.read()
-    return out
-
-
 @pytest.mark.skipif(not hasattr(os, "mkfifo") or not os.path.exists("/dev/zero"),
                     reason="POSIX FIFOs and /dev/zero")
 @pytest.mark.parametrize("case", sorted(SPECIAL_FILE_CASES))
@@ -658,7 +629,7 @@ def test_a_fifo_or_a_link_to_dev_zero_for_an_input_file(pristine, case):
         os.mkfifo(os.path.join(fifo_w, rel))
         os.remove(os.path.join(zero_w, rel))
         os.symlink("/dev/zero", os.path.join(zero_w, rel))
-        before = {w: _lsnapshot(w) for w in (fifo_w, zero_w)}
+        before = {w: snapshot(w) for w in (fifo_w, zero_w)}
         r = subprocess.run([sys.executable, "-c", _SPECIAL_CHILD,
                             json.dumps([[fifo_w, argv], [zero_w, argv]])],
                            capture_output=True, text=True, timeout=120,
@@ -673,4 +644,4 @@ def test_a_fifo_or_a_link_to_dev_zero_for_an_input_file(pristine, case):
             assert len(lines) == 1 and "Traceback" not in err, lines
             assert lines[0].startswith(f"cbm {argv[0]}: error: ")
             assert f"{rel} is {what}, not a regular file" in lines[0], lines[0]
-            assert _lsnapshot(w) == before[w], "a file was created or changed"
+            assert snapshot(w) == before[w], "a file was created or changed"

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from fake_serial import FakePort
+from snapshots import snapshot
 from machine.protocol import info_words
 from host.commands.cli import main as cbm
 from host.device import serial as serial_dev
@@ -86,17 +87,6 @@ def _call(argv, cwd, seconds=60):
     return box["rc"], box["err"]
 
 
-def _tree(folder):
-    out = {}
-    for base, dirs, names in os.walk(folder):
-        for d in dirs:
-            out[os.path.relpath(os.path.join(base, d), folder) + "/"] = b""
-        for n in names:
-            with open(os.path.join(base, n), "rb") as f:
-                out[os.path.relpath(os.path.join(base, n), folder)] = f.read()
-    return out
-
-
 @pytest.fixture(scope="module")
 def chromosome(tmp_path_factory):
     cfg = BrainInterface().config
@@ -126,7 +116,7 @@ def test_a_bad_serial_port_creates_no_output(tmp_path, monkeypatch, chromosome, 
     (existing / "keep.txt").write_text("an earlier result\n")
     with _port(kind, tmp_path) as port:
         for out in ("new-out", "existing"):
-            before = _tree(work)
+            before = snapshot(work)
             rc, err = _call(COMMANDS[command](port, out, chromosome), work)
             lines = err.strip().splitlines()
             assert rc == 2, (kind, err)
@@ -134,4 +124,4 @@ def test_a_bad_serial_port_creates_no_output(tmp_path, monkeypatch, chromosome, 
             assert lines[0].startswith(f"cbm {command}: error: ")
             assert port in lines[0], lines[0]
             assert not (work / "new-out").exists()
-            assert _tree(work) == before, "a file was created or changed"
+            assert snapshot(work) == before, "a file was created or changed"
