@@ -33,7 +33,8 @@ LAYERS = {
 }
 FIRST_PARTY = {"machine", "emulator", "engine", "hdl", "host"}
 #: what gateware code may take from the standard library (pure computation: no I/O, no processes)
-HDL_STDLIB = {"re", "dataclasses", "typing", "enum", "functools", "itertools", "math"}
+HDL_STDLIB = {"re", "dataclasses", "typing", "enum", "functools", "itertools", "math", "types",
+              "contextlib"}
 
 
 def module_name(path):
