@@ -154,8 +154,8 @@ def main(argv=None):
         wall[s] = round(seconds, 1)
     runs = []
     print("| seed | first lap | best ≥ 1 to the end | best fitness, last generation | lapping all "
-          "trials, last generation | wall time (s) | champion (generation) | fresh laps sighted | blind | "
-          "best ≥ 1 per generation |")
+          f"trials, last generation | wall time (s) | champion (generation) | laps of {args.fresh} "
+          f"fresh trials, sighted | blind | best ≥ 1 per generation |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for s in seeds:
         r = summarise(folders[s], args.fresh, args.at)
@@ -165,8 +165,8 @@ def main(argv=None):
               f"{'yes, from %d' % r['stable_from'] if r['stable_from'] is not None else 'no'} | "
               f"{r['best_last']:.3f} | {r['lapping_last']} | "
               f"{r['wall_s'] if r['wall_s'] is not None else '—'} | {r['result_generation']} | "
-              f"{r['sighted']:.0%} | "
-              f"{r['blind']:.0%} | `{r['line']}` |", flush=True)
+              f"{round(r['sighted'] * args.fresh)} ({r['sighted']:.0%}) | "
+              f"{round(r['blind'] * args.fresh)} ({r['blind']:.0%}) | `{r['line']}` |", flush=True)
     meet = sum(r["sighted"] >= SIGHTED_TARGET and r["blind"] <= BLIND_TARGET for r in runs)
     firsts = [r["first_lap"] if r["first_lap"] is not None else float("inf") for r in runs]
     median_first = statistics.median_low(firsts)
