@@ -255,14 +255,26 @@ def test_real_run_repeats_with_the_seed(tmp_path):
 
 
 @pytest.mark.slow
-def test_real_run_ecp5_with_the_abc9_workaround(tmp_path):
-    """4x4x4 cho-song trips a Yosys 0.70 abc9 assertion in synth_ecp5; the run repeats with
-    the classic ABC LUT mapping and says so.  (If a later Yosys fixes the bug, the default
-    flow is used and this test reports it: remove the workaround then.)"""
+def test_real_run_ecp5_with_the_abc9_workaround(tmp_path, monkeypatch):
+    """A default (abc9) ECP5 flow that fails inside abc9 is repeated with the classic ABC LUT
+    mapping, and the report says so.  Which netlists trip Yosys's abc9 bugs changes with the
+    gateware (4x4x4 cho-song did before the simulation-speed rewrite of the cell rule), so
+    the failure is made certain here: the default flow runs ``abc9 -lut 0`` (an abort inside
+    ABC9_EXE) before its LUT mapping; the real tools do the rest."""
+    real = synth._yosys_script
+
+    def failing_abc9(t, top, classic_abc=False):
+        if classic_abc:
+            return real(t, top, True)
+        return (f"read_verilog -sv design.v; {t.synth} -top {top} -run begin:map_luts; "
+                f"abc9 -lut 0; {t.synth} -top {top} -json design.json -run map_luts:; "
+                f"tee -q -o stat.json stat -json")
+
+    monkeypatch.setattr(synth, "_yosys_script", failing_abc9)
     r = synth.synthesize(Design(machine_config("4x4x4"), 1), "ecp5", out_dir=tmp_path)
     assert r.yosys_flow == ("synth_ecp5 -top cbm_machine, abc -dress -lut 4:7 for map_luts "
                             "(Yosys abc9 bug)")
-    assert synth._ABC9_BUG in (tmp_path / "yosys-abc9-failed.log").read_text()
+    assert synth.abc9_failed((tmp_path / "yosys-abc9-failed.log").read_text())
     assert r.part == "ECP5 LFE5U-85F" and r.fmax_mhz > 0 and r.logic_available == 83640
 
 
