@@ -7,8 +7,10 @@ whether the default hdl tests catch each.
 
 The working tree's tracked and untracked (not ignored) files are copied into a temporary
 folder once; each mutant edits one file there (a fixed text replaced, which must be found
-exactly once), runs ``python -m pytest -x -q tests/hdl`` (the default selection, without
-``-m slow``) in that copy, and restores the file.  A mutant is *caught* when the tests fail.
+exactly once), runs ``python -m pytest -x -q`` on the default ``tests/hdl`` plus the tests
+of the mutated module's own layer (``Mutant.tests``; the default selection, without ``-m
+slow``) in that copy, and restores the file.  A mutant is *caught* when the tests fail; the
+report names the first failing test and the seconds each mutant took.
 The working tree itself is never touched, so this can run beside other work.  The last line
 is a JSON object: ``{"mutants": n, "caught": k, "missed": [names]}`` (and ``"machine"``).
 """
@@ -19,14 +21,30 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import NamedTuple
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
 ROOT = benchlib.ROOT
 
-#: (name, file, text, replacement, what the bug is)
-MUTANTS = [
+#: what every mutant runs against (``--tests`` replaces it)
+DEFAULT_TESTS = ("tests/hdl",)
+
+
+class Mutant(NamedTuple):
+    """One planted bug: in ``path`` the text ``old`` (found exactly once) becomes ``new``;
+    ``tests`` are run beside ``DEFAULT_TESTS`` (the mutated module's own tests outside
+    ``tests/hdl``)."""
+    name: str
+    path: str
+    old: str
+    new: str
+    what: str
+    tests: tuple = ()
+
+
+MUTANTS = [Mutant(*m) for m in [
     ("tap-off-by-one", "hdl/window.py", 'taps["n"] = R - P\n', 'taps["n"] = R - P + 1\n',
      "the +y neighbour taken one word late (off-by-one tap)"),
     ("dropped-x-wrap", "hdl/window.py", '"ew" if self._wrap[0] else None, 0)',
@@ -81,7 +99,7 @@ MUTANTS = [
      "module array: a machine offered a command word while the order queue is full"),
     ("array-module-ignored", "hdl/modules.py", "                    m.d.sync += sel.eq(arg[:idx_bits])",
      "                    m.d.sync += sel.eq(0)", "module array: MODULE acknowledged but not applied"),
-]
+]]
 
 
 def _files():
@@ -99,7 +117,7 @@ def run(selected, tests, timeout):
             shutil.copy2(os.path.join(ROOT, f), dst)
         env = dict(os.environ, PYTHONPATH=tmp + os.pathsep + os.environ.get("PYTHONPATH", ""))
         results = []
-        for n, (name, path, old, new, what) in selected:
+        for n, (name, path, old, new, what, extra) in selected:
             full = os.path.join(tmp, path)
             original = open(full).read()
             if original.count(old) != 1:
@@ -111,7 +129,8 @@ def run(selected, tests, timeout):
             t0 = time.perf_counter()
             try:
                 r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p",
-                                    "no:cacheprovider", *tests], cwd=tmp, env=env,
+                                    "no:cacheprovider", *tests,
+                                    *(t for t in extra if t not in tests)], cwd=tmp, env=env,
                                    capture_output=True, text=True, timeout=timeout)
                 caught = r.returncode != 0
                 lines = [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED")
@@ -136,23 +155,29 @@ def main(argv=None):
     ap = benchlib.parser(__doc__)
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
     ap.add_argument("--only", default=None, help="comma-separated mutant numbers")
-    ap.add_argument("--tests", default="tests/hdl", help="pytest arguments (default tests/hdl)")
+    ap.add_argument("--tests", default=" ".join(DEFAULT_TESTS),
+                    help="pytest arguments every mutant runs (default %(default)s; a mutant's own "
+                         "tests are added)")
     ap.add_argument("--timeout", type=float, default=900, help="seconds per mutant")
     args = ap.parse_args(argv)
     numbered = list(enumerate(MUTANTS, 1))
     if args.list:
-        for n, (name, path, _, _, what) in numbered:
+        for n, (name, path, _, _, what, _) in numbered:
             print(f"{n:>2} {name:<24} {path:<18} {what}")
         return 0
     if args.only:
         keep = {int(v) for v in args.only.split(",")}
         numbered = [(n, m) for n, m in numbered if n in keep]
     print(f"{len(numbered)} mutants, each against: pytest -x -q {args.tests}")
+    t0 = time.perf_counter()
     results = run(numbered, args.tests.split(), args.timeout)
+    seconds = time.perf_counter() - t0
     caught = [r for r in results if r[2] == "caught"]
     missed = [r[1] for r in results if r[2] != "caught"]
-    print(f"caught {len(caught)} of {len(results)}" + (f"; missed: {', '.join(missed)}" if missed else ""))
-    benchlib.print_result({"mutants": len(results), "caught": len(caught), "missed": missed})
+    print(f"caught {len(caught)} of {len(results)} in {seconds:.0f} s"
+          + (f"; missed: {', '.join(missed)}" if missed else ""))
+    benchlib.print_result({"mutants": len(results), "caught": len(caught), "missed": missed,
+                           "seconds": round(seconds), "caught_by": {r[1]: r[4] for r in caught}})
     return 0 if not missed else 1
 
 
