@@ -7,11 +7,12 @@
 - ``controller``: the command state machine behind the host streams;
 - ``machine``: the top level, ``Machine(design)`` for a ``machine.Design``;
 - ``modules``: several machines behind one command stream (``ModuleArray``), in order;
-- ``protocol``: the wire format (opcodes, word layouts, INFO words; no gateware);
 - ``verilog``: Verilog generation (the bare machine, and the serial top);
-- ``uart``, ``link``, ``serial_top``, ``serial_format``: the machine on a serial line (8N1
-  UART, CRC-checked frames; ``serial_format`` is the link's wire format, no gateware);
-- ``board_top``: a board's top level (PLL, reset synchroniser, the serial machine).
+- ``uart``, ``link``, ``serial_top``: the machine on a serial line (8N1 UART, CRC-checked
+  frames; the wire formats are ``machine.protocol`` and ``machine.serial_format``);
+- ``board_top``: a board's top level (PLL, reset synchroniser, the serial machine);
+- ``formal``: what the proofs compare (the spec's cell rule transcribed, the miters);
+  ``host.toolchain.prove`` runs them.
 
 This package imports Amaranth, itself and the shared description ``machine`` only (a test
 checks it); the host side of the protocol, the simulation driver and the tool runners live

@@ -57,7 +57,16 @@ from machine.phenotype import BLANK, NEURON
 from .cell import INP_SUM_BITS, Cell, state_layout
 from .window import Window
 
-__all__ = ["SweepControl", "Sweep", "delay", "activity_shape"]
+__all__ = ["SweepControl", "Sweep", "delay", "activity_shape", "lane_activity"]
+
+
+def lane_activity(activity, state, inp_sum):
+    """A lane's channel contribution in a signaling step: the cell's new ``sig`` (an axon's
+    or dendrite's value, +1 for a neuron that fired), or under ``NeuronActivity.INPUT`` a
+    neuron's input sum ``inp_sum`` (unused otherwise; ``None`` will do)."""
+    if activity is NeuronActivity.INPUT:
+        return Mux(state.type == NEURON, inp_sum, state.sig)
+    return state.sig
 
 
 def activity_shape(config):
@@ -346,15 +355,13 @@ class Sweep(wiring.Component):
         for l, lane in enumerate(lanes):
             m.d.sync += wb_state[l].eq(lane.next)
         # the lanes' channel contributions: the new sig, or a neuron's input sum
+        wb_inp = [None] * L
         if cfg.neuron_activity is NeuronActivity.INPUT:
             wb_inp = Signal(data.ArrayLayout(signed(INP_SUM_BITS), L))
             for l, lane in enumerate(lanes):
                 m.d.sync += wb_inp[l].eq(lane.inp_sum)
-                m.d.comb += self.wb_act[l].eq(Mux(wb_state[l].type == NEURON, wb_inp[l],
-                                                  wb_state[l].sig))
-        else:
-            for l in range(L):
-                m.d.comb += self.wb_act[l].eq(wb_state[l].sig)
+        for l in range(L):
+            m.d.comb += self.wb_act[l].eq(lane_activity(cfg.neuron_activity, wb_state[l], wb_inp[l]))
         done = wb_valid & wb_last
         m.d.comb += [
             ctl.done.eq(done),

@@ -23,6 +23,7 @@ COMMANDS = {
     "evolve": ("host.commands.evolve", "run the paper's evolution experiment"),
     "synth": ("host.commands.synth", "synthesise and place the machine for an FPGA"),
     "build": ("host.commands.build", "build the serial machine's bitstream for a board"),
+    "prove": ("host.commands.prove", "prove the cell rule and the window's taps formally"),
 }
 
 
