@@ -43,7 +43,7 @@ from machine.presets import get_preset
 from ..cell import Cell
 from ..sweep import lane_activity
 from ..window import Window, cell_layout
-from .spec_cell import SpecCell
+from .spec_cell import WIDE, SpecCell
 
 __all__ = ["CellMiter", "CELL_CHECKS", "CELL_INPUTS", "WindowMiter"]
 
@@ -67,7 +67,8 @@ CELL_CHECKS = ("out_valid", "changed", "inp_sum", "activity",
 class CellMiter(wiring.Component):
     """The gateware cell rule against the spec's, over every input (see the module).
 
-    ``ok``: every check holds; ``bad``: one bit per ``CELL_CHECKS`` entry that fails;
+    ``ok``: every check holds; ``bad``: one bit per ``CELL_CHECKS`` entry that fails, and
+    ``got{k}`` / ``want{k}`` its two sides (the gateware's value, the spec's);
     ``assumed``: the inputs are in the spec's domain.
     """
 
@@ -76,8 +77,17 @@ class CellMiter(wiring.Component):
         self.activity = NeuronActivity(activity)
         self.drive_bits, self.stages = drive_bits, stages
         self.inputs = CELL_INPUTS(self.preset.acc_bits, drive_bits)
+        #: the shape of each check's two sides (``got{k}``: the gateware, ``want{k}``: the spec)
+        self.check_shapes = [signed(WIDE) if name in ("inp_sum", "activity") else
+                             signed(self.preset.acc_bits) if name.endswith(".acc") else
+                             signed(2) if name.endswith(".sig") else
+                             unsigned(3) if name.endswith(".gate") else
+                             unsigned(2) if name.endswith(".type") else unsigned(1)
+                             for name in CELL_CHECKS]
+        sides = {f"{side}{k}": Out(shape) for k, shape in enumerate(self.check_shapes)
+                 for side in ("got", "want")}
         super().__init__({**{name: In(shape) for name, shape in self.inputs},
-                          "ok": Out(1), "assumed": Out(1), "bad": Out(len(CELL_CHECKS))})
+                          "ok": Out(1), "assumed": Out(1), "bad": Out(len(CELL_CHECKS)), **sides})
 
     def elaborate(self, platform):
         m = Module()
@@ -145,6 +155,8 @@ class CellMiter(wiring.Component):
         assert tuple(name for name, _, _ in checks) == CELL_CHECKS
         bad = Cat(*(got != want for _, got, want in checks))
         m.d.comb += [self.bad.eq(bad), self.ok.eq(~bad.any())]
+        for k, (_, got, want) in enumerate(checks):
+            m.d.comb += [getattr(self, f"got{k}").eq(got), getattr(self, f"want{k}").eq(want)]
 
 
 class WindowMiter(wiring.Component):

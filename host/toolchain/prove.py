@@ -110,7 +110,10 @@ class CellProof:
         lines.append(f"tick_a {v['tick_a']}, tick_d {v['tick_d']}, drive {v['drive']}, "
                      f"signal {v['signal']} ({'signaling' if v['signal'] else 'growth'}), "
                      f"valid {v['valid']}")
-        wrong = [name for k, name in enumerate(CELL_CHECKS) if bad[k] == "1"]
+        row = table[fail]
+        wrong = [f"{name} (gateware {_value(row[f'got{k}'], miter.check_shapes[k])}, spec "
+                 f"{_value(row[f'want{k}'], miter.check_shapes[k])})"
+                 for k, name in enumerate(CELL_CHECKS) if bad[k] == "1"]
         lines.append("outputs that differ from the spec: " + ", ".join(wrong))
         return "\n".join(lines)
 
