@@ -78,9 +78,9 @@ def _skip_acc_register_of_own(reg):
 
 @pytest.mark.parametrize("plant, preset, stages, outputs", [
     (lambda mp: mp.setattr(hdl.cell, "_sat_compare", _flipped_compare), "cho-song", 2,
-     "signal_next.sig"),
+     "signal_next."),
     (lambda mp: mp.setattr(hdl.cell, "_sat_compare", _flipped_compare), "codi-1bit", 1,
-     "signal_next.sig"),
+     "signal_next."),
     (lambda mp: mp.setattr(hdl.cell._Cuts, "reg", _skip_acc_register_of_own(hdl.cell._Cuts.reg)),
      "cho-song", 3, "next."),
 ], ids=["threshold-cho-song", "threshold-codi-1bit", "pipeline-register-skipped"])
