@@ -11,10 +11,9 @@ spec says of the inputs of ``stages`` cycles before, and ``assumed`` is 1 when t
 lie in the domain the spec defines:
 
 - every gate (the cell's and each neighbour's) is 0..5 (the spec's range of a gate);
-- codi-1bit: every sig is 0 or 1 (its signal values; the dendrite's OR is defined on them);
-  cho-song: any 2-bit sig, -2..1 (its rules are sums, defined on any value, and the
-  gateware is exact for all of them);
-- any type, acc, sign mask, growth masks, ticks, drive, ``signal``, ``valid`` and reset.
+- anything else: any type, 2-bit sig (-2..1, beyond the signal values that the growth and
+  signaling of a module reach: ``SpecCell`` defines the rule there), acc, sign mask, growth
+  masks, ticks, drive, ``signal``, ``valid`` and reset.
 
 The cell is a pipeline without feedback, so its outputs depend on the inputs of the last
 ``stages + 1`` cycles only: ``ok`` holding in cycle ``stages + 1`` from any initial state
@@ -145,9 +144,6 @@ class CellMiter(wiring.Component):
         self._check(m, checks)
 
         domain = [self.gate <= 5] + [getattr(self, f"nbr{d}_gate") <= 5 for d in range(6)]
-        if not p.dual_axon:
-            sigs = [self.sig] + [getattr(self, f"nbr{d}_sig") for d in range(6)]
-            domain += [(s == 0) | (s == 1) for s in sigs]
         m.d.comb += self.assumed.eq(Cat(*domain).all())
         return m
 

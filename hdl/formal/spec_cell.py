@@ -8,9 +8,11 @@ takes the cell and its six neighbours field by field (``nbr_type[d]`` is the typ
 ``nbr(c, d)``) and gives each result field by field.  Only the preset's numbers come from
 ``machine.presets`` (the contract every model reads).
 
-Where the spec defines a function only on the preset's signal values (codi-1bit's dendrite
-"OR of inputs"), it is written as the spec says and the proof assumes those values
-(``CellMiter``'s domain).
+The rule is defined on every 2-bit sig (-2..1), as the golden model and the gateware are:
+the spec's rules are sums, except codi-1bit's dendrite, "OR of inputs", which the spec
+defines on its signal values 0 and 1 only.  There it is the OR; on any other input values it
+is ``docs/model.md``'s one dendrite rule for both presets, the clamp of the sum to -1..1
+(which on 0/1 inputs is the OR).
 """
 
 from amaranth import *
@@ -134,11 +136,15 @@ class SpecCell(Elaboratable):
 
     def dendrite(self, inputs):
         """The preset's dendrite function of the inputs from d != gate: cho-song
-        ``clamp(sum, -1, +1)``, codi-1bit the OR of the (0/1) inputs."""
+        ``clamp(sum, -1, +1)``; codi-1bit the OR of its 0/1 inputs (and, where an input is
+        neither, the clamp of the sum: see the module)."""
+        others = [Mux(self.gate == d, 0, inputs[d]) for d in range(6)]
+        total = sum(others)
+        clamp = Mux(total > 1, 1, Mux(total < -1, -1, total))
         if self.preset.dual_axon:
-            total = sum(Mux(self.gate == d, 0, inputs[d]) for d in range(6))
-            return Mux(total > 1, 1, Mux(total < -1, -1, total))
-        return Cat(*((self.gate != d) & (inputs[d] != 0) for d in range(6))).any()
+            return clamp
+        binary = Cat(*((v == 0) | (v == 1) for v in others)).all()
+        return Mux(binary, Cat(*(v != 0 for v in others)).any(), clamp)
 
     def signaling(self, m):
         p = self.preset

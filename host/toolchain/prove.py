@@ -83,6 +83,10 @@ class CellProof:
         from hdl.formal.miters import CellMiter
         return CellMiter(self.preset, self.activity, self.drive_bits, self.stages)
 
+    #: Yosys passes before the proof: the miter as and-inverter gates (ABC: the same
+    #: function, a CNF the solver takes several times faster)
+    prepare = "techmap; opt -fast; abc -g AND; opt_clean; "
+
     def sat_command(self, miter):
         # every register free at the start (no init values), the outputs checked once the
         # pipeline holds only inputs of the run
@@ -148,8 +152,12 @@ class WindowProof:
         return WindowMiter(self.size, self.lanes, self.wrap, state_layout(p.acc_bits),
                            p.segment_bits)
 
+    #: Yosys passes before the proof: the delay lines' memories as registers (an AIG
+    #: made by ABC is slower to prove here, not faster)
+    prepare = "memory_map; opt -fast; "
+
     def sat_command(self, miter):
-        return f"memory_map; opt -fast; sat -seq {miter.cycles} -prove ok 1 -set rst 0 -set-def-formal -show-outputs"
+        return f"sat -seq {miter.cycles} -prove ok 1 -set rst 0 -set-def-formal -show-outputs"
 
     def counterexample(self, miter, table):
         fail = _first_failing_step(table, 0)
@@ -221,7 +229,7 @@ def _prove_one(yosys, proof):
         with open(os.path.join(work, "miter.il"), "w") as f:
             f.write(text)
         script = ("read_rtlil miter.il; hierarchy -top miter; proc; flatten; opt_clean; "
-                  + proof.sat_command(miter))
+                  + proof.prepare + proof.sat_command(miter))
         rc, log, _ = run_tool([yosys, "-q", "-l", "proof.log", "-p", script], work,
                               os.path.join(work, "proof.log"))
     finally:

@@ -18,10 +18,11 @@ CASES = 600
 
 
 def domain_cases(preset, n, rng, drive_max):
-    """``n`` cases of the proof's domain: gates 0..5; sig -2..1 (cho-song) or 0..1
-    (codi-1bit); a third of them extreme: every neighbour an axon or a firing neuron with
-    the same extreme sig, so that the sums reach their ends."""
-    lo = -2 if preset.dual_axon else 0
+    """``n`` cases of the proof's domain: gates 0..5, any 2-bit sig (-2..1; half of the
+    codi-1bit cases only its signal values 0 and 1, where the spec's OR applies); a third of
+    them extreme: every neighbour an axon or a firing neuron with the same extreme sig, so
+    that the sums reach their ends."""
+    lo = -2
     c = {
         "type": np.arange(n) % 4, "gate": (np.arange(n) // 4) % 6,
         "acc": rng.integers(preset.acc_min, preset.acc_max + 1, n),
@@ -30,6 +31,10 @@ def domain_cases(preset, n, rng, drive_max):
         "n_sig": rng.integers(lo, 2, (n, 6)), "n_grow": rng.integers(0, 64, (n, 6)),
         "drive": rng.integers(0, drive_max + 1, n), "tick": rng.integers(0, preset.growth_period, n),
     }
+    if not preset.dual_axon:
+        binary = rng.random(n) < 0.5
+        c["sig"][binary] &= 1
+        c["n_sig"][binary] &= 1
     ext = rng.random(n) < 1 / 3
     k = int(ext.sum())
     c["n_type"][ext] = rng.choice([1, 2], (k, 1)).repeat(6, 1)
@@ -90,4 +95,4 @@ def test_spec_cell_is_the_golden_models_rule(preset):
         bad = np.flatnonzero((g != w) & where)
         assert bad.size == 0, f"{preset}: {name} differs from the golden model in case {bad[0]}: " \
                               f"{ {k: v[bad[0]] for k, v in c.items()} }"
-    assert (np.abs(want[4][neuron]) >= (4 if p.dual_axon else 5)).any()   # the sums reached far
+    assert (np.abs(want[4][neuron]) >= (8 if p.dual_axon else 10)).any()   # the sums reached far
