@@ -4,7 +4,12 @@
 at least 4.  The receiver synchronises ``rx`` through two flip-flops, waits for a falling
 edge, checks the start bit half a bit later and then samples the eight data bits (least
 significant first) and the stop bit in the middle of each bit; a byte whose stop bit is 0 is
-dropped and counted as a framing error (``error`` strobes).  The transmitter sends a start
+dropped and counted as a framing error (``error`` strobes), and the receiver then waits for
+the line to be high (idle) again before it looks for the next start bit, so a break (the
+line held low) is one error and no byte.  A low pulse of at most ``divisor // 2`` cycles is
+a glitch, not a start bit.  Sampling in the middle of each bit, the receiver reads a
+transmitter whose bit period is off ``divisor`` by up to 8N1's margin, 5 % less about one
+clock cycle in ``10 * divisor`` (4.5 % at 32 cycles a bit).  The transmitter sends a start
 bit, the eight data bits and one stop bit for every byte of its stream, back to back.
 """
 
@@ -95,12 +100,17 @@ class UARTRx(_Serial):
                     with m.If(line):
                         m.d.sync += [self.data.payload.eq(shift), self.data.valid.eq(1)]
                         m.d.comb += self.overrun.eq(self.data.valid & ~self.data.ready)
+                        m.next = "IDLE"
                     with m.Else():
                         m.d.comb += self.error.eq(1)
-                    # wait for the line to be idle before looking for the next start bit
-                    m.next = "IDLE"
+                        m.next = "BREAK"
                 with m.Else():
                     m.d.sync += timer.eq(timer - 1)
+            with m.State("BREAK"):
+                # after a bad stop bit, the line back to idle before the next start bit: a
+                # break (the line held low) is one error, not a byte made of its end
+                with m.If(line):
+                    m.next = "IDLE"
         return m
 
 
