@@ -7,9 +7,12 @@
   a memory) while its CRC is computed; only a complete frame with a good CRC, a valid
   length and the expected sequence number is handed to the machine (the words from the
   buffer, one by one, as the machine takes them), then acknowledged (``CACK``).  Anything
-  else (bad CRC, bad length or type, a frame cut short: no byte for ``timeout`` cycles) is
-  answered ``CNAK`` with the expected sequence number, and its words never reach the
-  machine; ``bad_frames`` counts such frames.
+  else (bad CRC, bad length or type, a frame cut short) is answered ``CNAK`` with the
+  expected sequence number, and its words never reach the machine; ``bad_frames`` counts
+  such frames.  A frame is cut short when ``timeout`` cycles pass with no byte: each byte
+  after SYNC must be taken at most ``timeout`` cycles after the one before (from the cycle
+  one byte is taken to the cycle the next is: ``timeout`` is in time, ``timeout + 1`` is
+  not; the frame is refused in that cycle, and a byte arriving in it is dropped).
 - respond: the machine's response words are collected into a second buffer and sent as a
   ``DATA`` frame (``DATA_LAST`` when it ends with an acknowledge word) when the packet ends
   or the buffer is full; the frame is kept until the host acknowledges it (``RACK``) and
@@ -157,7 +160,8 @@ class SerialLink(wiring.Component):
             m.d.sync += s.reply_pending.eq(0)
 
     def _frame_timeout(self, m, s):
-        """``timed_out``: inside a frame, no byte for ``timeout`` cycles."""
+        """``timed_out``: inside a frame, the last byte ``timeout + 1`` cycles ago and none
+        since (``timer`` counts the cycles after it: 0 in the cycle after the byte)."""
         T = self._timeout
         timer = s.timer
         s.in_frame = Signal()

@@ -29,7 +29,9 @@ class SerialTop(wiring.Component):
     design : ``machine.Design``
     divisor : clock cycles per UART bit (clock frequency / baud rate), at least 4
     frame_words : words per link frame at most (``machine.serial_format.FRAME_WORDS``)
-    timeout_bits : a host frame with no byte for this many bit times is refused
+    timeout_bits : a host frame whose next byte comes more than this many bit times
+                   (``timeout_bits * divisor`` cycles, ``SerialLink``'s ``timeout``) after
+                   the one before is refused
     """
 
     def __new__(cls, design, divisor, frame_words=fmt.FRAME_WORDS,

@@ -17,8 +17,8 @@ Host -> machine (``SYNC = HOST_SYNC``, 0x5A):
   machine and answers ``CACK(seq)`` once the machine has taken them all (the expected
   ``seq`` advances); if ``seq`` is the previous one (the host did not hear the ACK) it
   answers ``CACK(seq)`` again and drops the words; otherwise, and for a frame with a bad
-  CRC, a bad length, or one cut short (no byte for ``timeout`` bit times), ``CNAK(expected
-  seq)``.
+  CRC, a bad length, or one cut short (a byte more than ``timeout`` bit times after the one
+  before), ``CNAK(expected seq)``.
 - ``RACK`` (n = 0): the host received response frame ``seq`` (or, sent again after a
   timeout or a damaged response frame: "resend what follows ``seq``").  If the machine's
   pending response frame is ``seq`` it is released (the next one is collected); if it is
@@ -70,7 +70,8 @@ CMD, RACK, RESET = (int(k) for k in HostFrame)
 DATA, DATA_LAST, CACK, CNAK, RESET_ACK = (int(k) for k in DeviceFrame)
 #: words per frame at most (a parameter of the gateware; this is its default)
 FRAME_WORDS = 16
-#: a frame with no byte for this many bit times is abandoned (NAK)
+#: a frame whose next byte comes more than this many bit times after the one before is
+#: abandoned (NAK)
 TIMEOUT_BITS = 200
 
 

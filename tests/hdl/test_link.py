@@ -1,83 +1,55 @@
-"""hdl.uart and hdl.link in Amaranth's simulator: a UART loopback, and the serial link's
-frames byte by byte (machine.serial_format): good frames reach the machine and are
-acknowledged, damaged, cut or repeated ones never do, responses are framed and resent."""
+"""hdl.link in Amaranth's simulator: the serial link's frames byte by byte
+(machine.serial_format): good frames reach the machine and are acknowledged (only once the
+machine has taken them), damaged, cut, late or repeated ones never do, responses are framed
+and resent.  (The UART: tests/hdl/test_uart.py.)"""
 
 import pytest
-from amaranth import Module
-from amaranth.lib.wiring import connect
 from amaranth.sim import Simulator
 
 from machine import serial_format as fmt
 from hdl.link import SerialLink
-from hdl.uart import UARTRx, UARTTx
-from machine.errors import ConfigError
-
-
-def test_uart_loopback_and_a_framing_error():
-    m = Module()
-    m.submodules.tx = tx = UARTTx(5)
-    m.submodules.rx = rx = UARTRx(5)
-    m.d.comb += rx.rx.eq(tx.tx)
-    data = [0x00, 0xFF, 0x5A, 0xA5, 0x01, 0x80, 0x3C]
-    got = []
-
-    async def send(ctx):
-        for b in data:
-            ctx.set(tx.data.payload, b)
-            ctx.set(tx.data.valid, 1)
-            await ctx.tick().until(tx.data.ready)
-        ctx.set(tx.data.valid, 0)
-
-    async def receive(ctx):
-        ctx.set(rx.data.ready, 1)
-        while len(got) < len(data):
-            _, _, valid, payload, err = await ctx.tick().sample(rx.data.valid, rx.data.payload,
-                                                                rx.error)
-            assert not err
-            if valid:
-                got.append(payload)
-
-    sim = Simulator(m)
-    sim.add_clock(1e-6)
-    sim.add_testbench(send)
-    sim.add_testbench(receive)
-    sim.run_until(1e-6 * 60 * 10 * len(data))
-    assert got == data
-
-
-def test_uart_divisor_is_checked():
-    with pytest.raises(ConfigError, match=r"divisor \(clock cycles per UART bit\) must be an "
-                                          r"integer in 4\.\.16777216, not 3"):
-        UARTRx(3)
 
 
 class LinkBench:
-    """Bytes into the link, the machine's side played by the test bench."""
+    """Bytes into the link, the machine's side played by the test bench.
 
-    def __init__(self, frame_words=4, timeout=64):
+    ``cmd_ready(cycle)``: whether the machine takes a command word in that cycle (always,
+    by default); ``taken`` and ``sent`` record the cycle of each word the machine took and
+    of each byte the link sent."""
+
+    def __init__(self, frame_words=4, timeout=64, cmd_ready=None):
         self.link = SerialLink(frame_words, timeout)
+        self.cmd_ready = cmd_ready or (lambda cycle: True)
         self.to_machine = []       # words the link handed to the machine
         self.from_link = bytearray()
+        self.taken = []            # the cycle of each word in to_machine
+        self.sent = []             # the cycle of each byte in from_link
+        self.cycle = 0
 
     def run(self, script, cycles=4000):
+        """``script``: a number of idle cycles, ``("bytes", data)`` (one byte every other
+        cycle), ``("bytes", data, gaps)`` (``gaps[i]`` cycles from byte i to byte i + 1) or
+        ``("rsp", [(word, last), ...])``; then ``cycles`` idle cycles."""
         link = self.link
 
         async def bench(ctx):
-            ctx.set(link.cmd.ready, 1)
+            ctx.set(link.cmd.ready, self.cmd_ready(0))
             ctx.set(link.tx.ready, 1)
             for step in script:
                 if isinstance(step, int):
                     for _ in range(step):
                         await self._tick(ctx)
                     continue
-                kind, value = step
+                kind, value, *more = step
                 if kind == "bytes":
-                    for b in value:
+                    gaps = more[0] if more else [2] * len(value)
+                    for b, gap in zip(value, list(gaps) + [2]):
                         ctx.set(link.rx.payload, b)
                         ctx.set(link.rx.valid, 1)
                         await self._tick(ctx)
                         ctx.set(link.rx.valid, 0)
-                        await self._tick(ctx)
+                        for _ in range(gap - 1):
+                            await self._tick(ctx)
                 elif kind == "rsp":
                     for w, last in value:
                         ctx.set(link.rsp.payload.data, w)
@@ -101,12 +73,16 @@ class LinkBench:
 
     async def _tick(self, ctx):
         link = self.link
-        _, _, cv, cw, tv, tb = await ctx.tick().sample(link.cmd.valid, link.cmd.payload,
-                                                       link.tx.valid, link.tx.payload)
-        if cv:
+        _, _, cv, cr, cw, tv, tb = await ctx.tick().sample(
+            link.cmd.valid, link.cmd.ready, link.cmd.payload, link.tx.valid, link.tx.payload)
+        if cv and cr:
             self.to_machine.append(cw)
+            self.taken.append(self.cycle)
         if tv:
             self.from_link.append(tb)
+            self.sent.append(self.cycle)
+        self.cycle += 1
+        ctx.set(link.cmd.ready, self.cmd_ready(self.cycle))
 
 
 def cmd(seq, words):
@@ -160,3 +136,49 @@ def test_reset_restarts_the_sequence_numbers():
                     cmd(0, [2]), 50])
     assert b.to_machine == [1, 2]
     assert [k for k, *_ in frames] == [fmt.CACK, fmt.RESET_ACK, fmt.CACK]
+
+
+def test_the_ack_waits_until_the_machine_has_taken_the_last_word():
+    """The machine takes the frame's words slowly (``ready`` low for 100 cycles between
+    words): the CACK is sent only after it took the last one, and only once."""
+    words = [0x01000000, 0xCAFE, 0xF00D]
+    b = LinkBench(cmd_ready=lambda cycle: cycle % 100 == 99)
+    frames = b.run([cmd(0, words)], cycles=600)
+    assert b.to_machine == words
+    assert [(k, s, ok) for k, s, _, ok in frames] == [(fmt.CACK, 0, True)]
+    assert b.taken[-1] > b.taken[0] + 150                   # the words did wait
+    assert len(b.sent) == 6 and b.sent[0] > b.taken[-1]     # nothing sent before the last word
+
+
+T = 64                  # the bench's timeout
+
+
+def _late_byte_case(where, gap):
+    """A one-word CMD frame whose byte ``where`` comes ``gap`` cycles after the one before
+    (the others two cycles apart), then a good frame."""
+    frame = fmt.encode_frame(fmt.HOST_SYNC, fmt.CMD, 0, [0x11223344])
+    assert fmt.HOST_SYNC not in frame[1:]          # the rest of a refused frame is no frame
+    gaps = [2] * len(frame)
+    gaps[where - 1] = gap
+    b = LinkBench(timeout=T)
+    frames = b.run([("bytes", frame, gaps), 50, cmd(0, [0x55]), 50, cmd(1, [0x66])], cycles=150)
+    return b, [(k, s) for k, s, _, ok in frames if ok]
+
+
+@pytest.mark.parametrize("where", [1, 4, 9])
+@pytest.mark.parametrize("gap", [T - 1, T])
+def test_a_byte_within_timeout_cycles_of_the_last_is_in_time(where, gap):
+    """A frame's next byte ``timeout`` cycles (or fewer) after the one before is in time
+    (after SYNC, inside the data, the CRC's last byte)."""
+    b, frames = _late_byte_case(where, gap)
+    assert b.to_machine == [0x11223344, 0x66] and b.bad == 0
+    assert frames == [(fmt.CACK, 0), (fmt.CACK, 0), (fmt.CACK, 1)]   # 0x55: a repeat of seq 0
+
+
+@pytest.mark.parametrize("where", [1, 4, 9])
+def test_a_byte_timeout_plus_one_cycles_after_the_last_is_too_late(where):
+    """``timeout + 1`` cycles: the frame is refused (CNAK 0, counted, never run), and the
+    next frame with the same sequence number is taken."""
+    b, frames = _late_byte_case(where, T + 1)
+    assert b.to_machine == [0x55, 0x66] and b.bad == 1
+    assert frames == [(fmt.CNAK, 0), (fmt.CACK, 0), (fmt.CACK, 1)]
