@@ -8,6 +8,11 @@ model's UART: bytes from the socket are sent on the top's ``rx`` pin bit by bit,
 top sends on ``tx`` go back to the socket.  The model's clock runs in steps of ``chunk``
 cycles while the bridge serves (simulated time does not wait for the host).
 
+``host_bit_cycles`` is the host's bit period in clock cycles (default ``divisor``, the
+board's baud; to 1/256 of a cycle): a host whose baud is a few per cent off the board's clock
+/ divisor, in both directions; ``framing_errors`` counts the bytes from the top the host's
+end read with a bad stop bit.
+
 ``faults`` (a ``ByteFaults``) damages the byte streams on purpose: bytes dropped or with a
 bit flipped, counted per direction, to test that the link detects and recovers from them.
 Only the loopback address is used.
@@ -81,15 +86,20 @@ class VerilatedSerial:
     """One Verilated serial machine served on a loopback TCP port (see the module docstring)."""
 
     def __init__(self, design, divisor=8, faults=None, chunk=4000, frame_words=None,
-                 timeout_bits=None):
+                 timeout_bits=None, host_bit_cycles=None):
+        period = round(256 * (divisor if host_bit_cycles is None else host_bit_cycles))
+        if not 4 * 256 <= period < 1 << 30:
+            raise DeviceError(f"host_bit_cycles must be at least 4 clock cycles, not "
+                              f"{host_bit_cycles!r}")
         opts = {"divisor": divisor}
         if frame_words is not None:
             opts["frame_words"] = frame_words
         if timeout_bits is not None:
             opts["timeout_bits"] = timeout_bits
         self._lib = _load(build_library(design, serial=opts))
-        self._h = self._lib.cbms_new(divisor)
+        self._h = self._lib.cbms_new(period)
         self.divisor = divisor
+        self.host_bit_cycles = period / 256
         self.faults = faults
         self.chunk = chunk
         self._srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -105,6 +115,11 @@ class VerilatedSerial:
     @property
     def cycle(self):
         return self._lib.cbms_cycle(self._h)
+
+    @property
+    def framing_errors(self):
+        """Bytes from the top that the host's end read with a bad stop bit (and dropped)."""
+        return self._lib.cbms_framing_errors(self._h)
 
     @property
     def bad_frames(self):

@@ -68,6 +68,25 @@ def test_serial_machine_matches_the_golden_model(small_design, small_config, sma
     assert dev.stats["cmd_naks"] == dev.stats["rsp_bad"] == 0
 
 
+@pytest.mark.parametrize("host_bit_cycles", [8.24, 7.76], ids=["host-slow", "host-fast"])
+def test_a_host_whose_baud_is_off_by_a_few_percent(small_design, small_config, small_population,
+                                                   host_bit_cycles):
+    """The host's bit period 3 % longer / shorter than the board's 8 cycles, both directions:
+    every byte arrives, none with a bad stop bit, no frame refused or resent.  (Little more
+    fits 8 cycles a bit: a character 76 cycles long, 3.75 % fast, has its stop bit sampled in
+    the next start bit.)"""
+    with VerilatedSerial(small_design, divisor=8, host_bit_cycles=host_bit_cycles) as bridge:
+        dev = open_device("serial:" + bridge.url, small_design, 1, timeout=0.5)
+        try:
+            check_device_against_golden(dev, small_config, small_population[:1], bursts=2)
+        finally:
+            dev.close()
+        assert bridge.host_bit_cycles == pytest.approx(host_bit_cycles, abs=1 / 256)
+        assert (bridge.bad_frames, bridge.framing_errors) == (0, 0)
+    s = dev.stats
+    assert s["cmd_naks"] == s["cmd_timeouts"] == s["rsp_bad"] == s["rsp_timeouts"] == 0
+
+
 def test_damaged_bytes_are_detected_and_repaired(small_design, small_config, small_population):
     faults = ByteFaults(drop_to_device={300, 1000}, flip_to_device={150, 700, 1500},
                         drop_to_host={200, 900}, flip_to_host={100, 600, 1300})
