@@ -104,3 +104,15 @@ def test_command_word_range():
     with pytest.raises(InputError, match="8-bit opcode and a 24-bit argument"):
         proto.command_word(256)
     assert proto.split_word(0xFF000021) == (0xFF, 0x21)
+
+
+def test_a_command_word_is_the_opcode_over_a_24_bit_argument():
+    """opcode << 24 | argument, written out: the largest argument fills the low 24 bits and
+    one more bit is refused (it would change the opcode); the ack splits back."""
+    assert proto.command_word(0x21, 0xFFFFFF) == 0x21FFFFFF
+    assert proto.command_word(0x30, 5) == 0x30000005
+    assert proto.command_word(0xFF) == 0xFF000000
+    for opcode, arg in [(0x21, 1 << 24), (0x21, -1), (-1, 0), (0x100, 0)]:
+        with pytest.raises(InputError, match="8-bit opcode and a 24-bit argument"):
+            proto.command_word(opcode, arg)
+    assert proto.split_word(0x21ABCDEF) == (0x21, 0xABCDEF)

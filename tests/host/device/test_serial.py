@@ -3,6 +3,8 @@ UART) driven through pyserial's ``socket://`` over a loopback TCP bridge: the pr
 scenario and a short robot episode bit-identical to the emulator, cycle-checked, also with
 bytes dropped and corrupted on purpose in both directions (detected and repaired)."""
 
+import binascii
+
 import numpy as np
 import pytest
 
@@ -38,6 +40,50 @@ def test_frames_round_trip_and_damage_is_seen():
         # the good frame behind it: the host's timeout repairs that)
         assert all(f == (fmt.DATA_LAST, 7, words, True) or not f[3] for f in got), i
         assert sum(f[3] for f in got) <= 1
+
+
+#: frames written out by hand from the format (machine.serial_format's docstring); the CRCs
+#: from binascii.crc_hqx(body, 0xFFFF), another CRC-16/CCITT-FALSE than fmt.crc16
+KNOWN_FRAMES = [
+    ((fmt.HOST_SYNC, fmt.RESET, 0, []), "5a 03 00 00 95 cc"),
+    ((fmt.HOST_SYNC, fmt.RACK, 7, []), "5a 02 07 00 3b 6b"),
+    ((fmt.HOST_SYNC, fmt.CMD, 1, [0x20000000]), "5a 01 01 01 00 00 00 20 82 3c"),
+    ((fmt.HOST_SYNC, fmt.CMD, 0xFF, [0x21000000 | 300, 1, 0x0A0B0C0D]),
+     "5a 01 ff 03 2c 01 00 21 01 00 00 00 0d 0c 0b 0a 09 c0"),
+    ((fmt.DEVICE_SYNC, fmt.DATA_LAST, 2, [0xDEADBEEF, 0x20010005]),
+     "a5 11 02 02 ef be ad de 05 00 01 20 d4 a6"),
+    ((fmt.DEVICE_SYNC, fmt.CACK, 1, []), "a5 20 01 00 79 6b"),
+]
+
+
+def test_crc16_agrees_with_binascii():
+    """fmt.crc16 against the standard library's CRC-CCITT (same polynomial, no reflection)
+    started at 0xFFFF, on data of every length up to 40."""
+    data = bytes(np.random.default_rng(3).integers(0, 256, 40, dtype=np.uint8))
+    for n in range(len(data) + 1):
+        assert fmt.crc16(data[:n]) == binascii.crc_hqx(data[:n], 0xFFFF), n
+    assert fmt.crc16(data[20:], fmt.crc16(data[:20])) == fmt.crc16(data)     # continued
+
+
+@pytest.mark.parametrize("fields,wire", KNOWN_FRAMES,
+                         ids=["reset", "rack", "cmd", "cmd-3-words", "data-last", "cack"])
+def test_frames_are_the_hand_written_bytes(fields, wire):
+    """encode_frame against frames transcribed by hand: SYNC, type, seq, n, each word
+    little-endian, CRC high byte first."""
+    assert fmt.encode_frame(*fields) == bytes.fromhex(wire)
+
+
+def test_the_decoder_reads_hand_written_frames_a_byte_at_a_time():
+    """Device frames between stray bytes, fed one byte at a time (every partial header and
+    body seen): each frame once, in order; a frame with a wrong CRC is not ok."""
+    stream = b"\x00\x5a" + bytes.fromhex("a5 11 02 02 ef be ad de 05 00 01 20 d4 a6") + b"\x13"
+    stream += bytes.fromhex("a5 20 01 00 79 6b") + bytes.fromhex("a5 21 04 00 00 00")
+    dec, got = fmt.FrameDecoder(fmt.DEVICE_SYNC), []
+    for b in stream:
+        got += dec.feed(bytes([b]))
+    assert got == [(fmt.DATA_LAST, 2, [0xDEADBEEF, 0x20010005], True), (fmt.CACK, 1, [], True),
+                   (fmt.CNAK, 4, [], False)]
+    assert dec.skipped == 3
 
 
 def test_a_port_with_no_machine_is_one_clear_error(small_config):
