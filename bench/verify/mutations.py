@@ -99,6 +99,32 @@ MUTANTS = [Mutant(*m) for m in [
      "module array: a machine offered a command word while the order queue is full"),
     ("array-module-ignored", "hdl/modules.py", "                    m.d.sync += sel.eq(arg[:idx_bits])",
      "                    m.d.sync += sel.eq(0)", "module array: MODULE acknowledged but not applied"),
+    # serial link, UART and host protocol (issue 20)
+    ("uart-stop-bit-ignored", "hdl/uart.py",
+     "with m.If(line):\n                        m.d.sync += [self.data.payload.eq(shift)",
+     "with m.If(1):\n                        m.d.sync += [self.data.payload.eq(shift)",
+     "UART: a character with a bad stop bit taken as a byte"),
+    ("uart-sample-off-middle", "hdl/uart.py", "m.d.sync += timer.eq(D // 2 - 1)",
+     "m.d.sync += timer.eq(D // 4 - 1)", "UART: every bit sampled a quarter bit early"),
+    ("uart-sample-late", "hdl/uart.py", "m.d.sync += timer.eq(D // 2 - 1)",
+     "m.d.sync += timer.eq(3 * D // 4 - 1)", "UART: every bit sampled a quarter bit late"),
+    ("uart-break-not-waited", "hdl/uart.py", 'm.next = "BREAK"', 'm.next = "IDLE"',
+     "UART: after a bad stop bit, a line still low taken as the next start bit"),
+    ("link-ack-early", "hdl/link.py",
+     "            with m.If(self.cmd.ready):\n                with m.If(widx == s.r_n - 1):\n"
+     "                    s.reply(fmt.CACK, s.r_seq)\n",
+     "            with m.If(widx == s.r_n - 1):\n                s.reply(fmt.CACK, s.r_seq)\n"
+     "            with m.If(self.cmd.ready):\n                with m.If(widx == s.r_n - 1):\n",
+     "link: the CACK queued when the last word is offered, before the machine takes it"),
+    ("link-timeout-off-by-one", "hdl/link.py", "s.timed_out = s.in_frame & (timer == T)",
+     "s.timed_out = s.in_frame & (timer == T - 1)",
+     "link: a frame refused one cycle early (a byte timeout cycles after the last)"),
+    ("protocol-arg-overflow", "machine/protocol.py", "not 0 <= arg < (1 << 24)",
+     "not 0 <= arg < (1 << 25)", "host protocol: a 25-bit argument accepted, into the opcode",
+     ("tests/host/device/test_protocol.py",)),
+    ("decoder-short-header", "machine/serial_format.py", "if len(self._buf) < 4:",
+     "if len(self._buf) < 3:", "host frame decoder: the length byte read before it arrived",
+     ("tests/host/device/test_serial.py",)),
 ]]
 
 
