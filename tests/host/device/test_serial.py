@@ -1,7 +1,8 @@
 """The serial device: the link's frames and CRC, and the Verilated serial top (machine, link,
 UART) driven through pyserial's ``socket://`` over a loopback TCP bridge: the protocol
 scenario and a short robot episode bit-identical to the emulator, cycle-checked, also with
-bytes dropped and corrupted on purpose in both directions (detected and repaired)."""
+bytes dropped and corrupted on purpose in both directions (detected and repaired) and with
+the host's baud 3 % off the board's; the frame format against frames written by hand."""
 
 import binascii
 
