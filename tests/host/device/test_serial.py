@@ -1,7 +1,10 @@
 """The serial device: the link's frames and CRC, and the Verilated serial top (machine, link,
 UART) driven through pyserial's ``socket://`` over a loopback TCP bridge: the protocol
 scenario and a short robot episode bit-identical to the emulator, cycle-checked, also with
-bytes dropped and corrupted on purpose in both directions (detected and repaired)."""
+bytes dropped and corrupted on purpose in both directions (detected and repaired) and with
+the host's baud 3 % off the board's; the frame format against frames written by hand."""
+
+import binascii
 
 import numpy as np
 import pytest
@@ -40,6 +43,50 @@ def test_frames_round_trip_and_damage_is_seen():
         assert sum(f[3] for f in got) <= 1
 
 
+#: frames written out by hand from the format (machine.serial_format's docstring); the CRCs
+#: from binascii.crc_hqx(body, 0xFFFF), another CRC-16/CCITT-FALSE than fmt.crc16
+KNOWN_FRAMES = [
+    ((fmt.HOST_SYNC, fmt.RESET, 0, []), "5a 03 00 00 95 cc"),
+    ((fmt.HOST_SYNC, fmt.RACK, 7, []), "5a 02 07 00 3b 6b"),
+    ((fmt.HOST_SYNC, fmt.CMD, 1, [0x20000000]), "5a 01 01 01 00 00 00 20 82 3c"),
+    ((fmt.HOST_SYNC, fmt.CMD, 0xFF, [0x21000000 | 300, 1, 0x0A0B0C0D]),
+     "5a 01 ff 03 2c 01 00 21 01 00 00 00 0d 0c 0b 0a 09 c0"),
+    ((fmt.DEVICE_SYNC, fmt.DATA_LAST, 2, [0xDEADBEEF, 0x20010005]),
+     "a5 11 02 02 ef be ad de 05 00 01 20 d4 a6"),
+    ((fmt.DEVICE_SYNC, fmt.CACK, 1, []), "a5 20 01 00 79 6b"),
+]
+
+
+def test_crc16_agrees_with_binascii():
+    """fmt.crc16 against the standard library's CRC-CCITT (same polynomial, no reflection)
+    started at 0xFFFF, on data of every length up to 40."""
+    data = bytes(np.random.default_rng(3).integers(0, 256, 40, dtype=np.uint8))
+    for n in range(len(data) + 1):
+        assert fmt.crc16(data[:n]) == binascii.crc_hqx(data[:n], 0xFFFF), n
+    assert fmt.crc16(data[20:], fmt.crc16(data[:20])) == fmt.crc16(data)     # continued
+
+
+@pytest.mark.parametrize("fields,wire", KNOWN_FRAMES,
+                         ids=["reset", "rack", "cmd", "cmd-3-words", "data-last", "cack"])
+def test_frames_are_the_hand_written_bytes(fields, wire):
+    """encode_frame against frames transcribed by hand: SYNC, type, seq, n, each word
+    little-endian, CRC high byte first."""
+    assert fmt.encode_frame(*fields) == bytes.fromhex(wire)
+
+
+def test_the_decoder_reads_hand_written_frames_a_byte_at_a_time():
+    """Device frames between stray bytes, fed one byte at a time (every partial header and
+    body seen): each frame once, in order; a frame with a wrong CRC is not ok."""
+    stream = b"\x00\x5a" + bytes.fromhex("a5 11 02 02 ef be ad de 05 00 01 20 d4 a6") + b"\x13"
+    stream += bytes.fromhex("a5 20 01 00 79 6b") + bytes.fromhex("a5 21 04 00 00 00")
+    dec, got = fmt.FrameDecoder(fmt.DEVICE_SYNC), []
+    for b in stream:
+        got += dec.feed(bytes([b]))
+    assert got == [(fmt.DATA_LAST, 2, [0xDEADBEEF, 0x20010005], True), (fmt.CACK, 1, [], True),
+                   (fmt.CNAK, 4, [], False)]
+    assert dec.skipped == 3
+
+
 def test_a_port_with_no_machine_is_one_clear_error(small_config):
     with pytest.raises(DeviceError, match=r"cannot open serial port 'socket://127.0.0.1:1'"):
         open_device("serial:socket://127.0.0.1:1", Design(small_config, 2), 1)
@@ -66,6 +113,25 @@ def test_serial_machine_matches_the_golden_model(small_design, small_config, sma
             dev.close()
         assert bridge.bad_frames == 0
     assert dev.stats["cmd_naks"] == dev.stats["rsp_bad"] == 0
+
+
+@pytest.mark.parametrize("host_bit_cycles", [8.24, 7.76], ids=["host-slow", "host-fast"])
+def test_a_host_whose_baud_is_off_by_a_few_percent(small_design, small_config, small_population,
+                                                   host_bit_cycles):
+    """The host's bit period 3 % longer / shorter than the board's 8 cycles, both directions:
+    every byte arrives, none with a bad stop bit, no frame refused or resent.  (Little more
+    fits 8 cycles a bit: a character 76 cycles long, 3.75 % fast, has its stop bit sampled in
+    the next start bit.)"""
+    with VerilatedSerial(small_design, divisor=8, host_bit_cycles=host_bit_cycles) as bridge:
+        dev = open_device("serial:" + bridge.url, small_design, 1, timeout=0.5)
+        try:
+            check_device_against_golden(dev, small_config, small_population[:1], bursts=2)
+        finally:
+            dev.close()
+        assert bridge.host_bit_cycles == pytest.approx(host_bit_cycles, abs=1 / 256)
+        assert (bridge.bad_frames, bridge.framing_errors) == (0, 0)
+    s = dev.stats
+    assert s["cmd_naks"] == s["cmd_timeouts"] == s["rsp_bad"] == s["rsp_timeouts"] == 0
 
 
 def test_damaged_bytes_are_detected_and_repaired(small_design, small_config, small_population):
