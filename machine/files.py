@@ -58,10 +58,31 @@ def _no_constants(name):
     raise ValueError(f"{name} is not a JSON number")
 
 
-def parse_json(text, source, mapping=True, error=FileFormatError, what="JSON"):
-    """The value of JSON ``text`` (from ``source``, named in errors); a mapping unless told."""
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _unique_pairs(pairs):
+    """An object's mapping, refusing a key given twice (JSON itself would keep the last)."""
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(f"key {json.dumps(k)[:60]} appears twice in one object")
+        out[k] = v
+    return out
+
+
+def parse_json(text, source, mapping=True, error=FileFormatError, what="JSON", unique_keys=False):
+    """The value of JSON ``text`` (from ``source``, named in errors); a mapping unless told.
+
+    ``unique_keys``: refuse an object that gives one key twice (for formats whose names
+    are keys, where a silently dropped duplicate would be a lost definition).
+    """
+    hook = _unique_pairs if unique_keys else None
     try:
-        value = json.loads(text, parse_constant=_no_constants)
+        value = json.loads(text, parse_constant=_no_constants, object_pairs_hook=hook)
+    except _DuplicateKey as e:
+        raise error(f"{source} is not a valid {what} file: {e}") from None
     except (json.JSONDecodeError, ValueError, RecursionError) as e:
         raise error(f"{source} is corrupt: not a JSON file ({_short(e)})") from None
     if mapping and not isinstance(value, dict):
@@ -185,15 +206,15 @@ def read_bytes(path, what, error=FileFormatError, *, limit):
     return b"".join(chunks)
 
 
-def read_json(path, what, mapping=True, error=FileFormatError, *, limit):
+def read_json(path, what, mapping=True, error=FileFormatError, *, limit, unique_keys=False):
     """The JSON document in ``path`` (``what`` names the kind of file in errors), a file of
-    at most ``limit`` bytes (``read_bytes``)."""
+    at most ``limit`` bytes (``read_bytes``); ``unique_keys`` as in ``parse_json``."""
     data = read_bytes(path, what, error, limit=limit)
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise error(f"{path} is corrupt: not a JSON file (not UTF-8 text: {_short(e)})") from None
-    return parse_json(text, os.fspath(path), mapping, error, what)
+    return parse_json(text, os.fspath(path), mapping, error, what, unique_keys)
 
 
 def read_jsonl(path, what, error=FileFormatError, *, limit):
