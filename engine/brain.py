@@ -1,0 +1,117 @@
+"""A brain on the compiled engine: modules of one configuration grown and signaled as one batch.
+
+The same results as ``emulator.brain``, bit for bit (tested).  Modules whose configurations
+are equal form a group; each group is one ``engine.grow`` and one ``engine.SignalState`` of
+``B`` modules, so a brain step is one compiled burst per group.  The drives are gathered
+for every connection at once from the flat vector of the previous step's channel values.
+"""
+
+import json
+
+import numpy as np
+
+from machine.brain import Brain, BrainTrace, DriveMode
+
+from .growth import grow
+from .signaling import SignalState
+
+__all__ = ["BrainState", "run_brain", "config_groups"]
+
+
+def config_groups(brain: Brain):
+    """The brain's modules grouped by equal configuration: ``[(config, [module index])]``,
+    in order of each group's first module."""
+    groups = {}
+    for m, mod in enumerate(brain.modules):
+        key = json.dumps(mod.config.to_dict(), sort_keys=True)
+        groups.setdefault(key, (mod.config, []))[1].append(m)
+    return list(groups.values())
+
+
+class _Group:
+    """One batch: the modules of one configuration, and where their drives come from."""
+
+    def __init__(self, brain, config, members):
+        self.config = config
+        self.members = np.array(members, np.int64)
+        segs = np.stack([brain.modules[m].segments for m in members])
+        self.growth = grow(config, segs)
+        self.state = SignalState(config, self.growth.phenotype, segs)
+        row = {m: b for b, m in enumerate(members)}
+        conns = [c for c in brain.connections if c.target in row]
+        self.c_row = np.array([row[c.target] for c in conns], np.int64)
+        self.c_inp = np.array([c.input for c in conns], np.int64)
+        self.c_src = np.array([brain.channel_offsets[c.source] + c.channel for c in conns], np.int64)
+        self.c_spike = np.array([c.mode is DriveMode.SPIKE for c in conns], bool)
+        self.c_level = np.array([c.level for c in conns], np.int64)
+        ext = [(k, row[m], i) for k, inp in enumerate(brain.inputs) for m, i in inp.targets if m in row]
+        self.e_idx, self.e_row, self.e_inp = (np.array([e[j] for e in ext], np.int64) for j in range(3))
+        C = config.n_channels
+        self.out_idx = np.array([[brain.channel_offsets[m] + k for k in range(C)] for m in members],
+                                np.int64).reshape(len(members), C)
+        self.drives = np.zeros((len(members), config.n_inputs), np.int16)
+
+    def burst(self, values, external, steps):
+        d = self.drives
+        d[...] = 0
+        if self.c_row.size:
+            v = values[self.c_src]
+            d[self.c_row, self.c_inp] = np.where(self.c_spike, np.where(v > 0, self.c_level, 0),
+                                                 np.clip(v, 0, self.config.drive_max))
+        if self.e_row.size:
+            d[self.e_row, self.e_inp] = external[self.e_idx]
+        return self.state.burst(d, steps)
+
+
+class BrainState:
+    """A brain's modules, grown in batches, and every channel's value of the last brain step."""
+
+    def __init__(self, brain: Brain):
+        self.brain = brain
+        self.groups = [_Group(brain, cfg, members) for cfg, members in config_groups(brain)]
+        self.values = np.zeros(brain.n_channels_total, np.int64)
+        self.brain_steps = 0
+
+    @property
+    def growth(self):
+        """Each module's ``GrowthResult`` (of one module), in module order."""
+        out = [None] * len(self.brain.modules)
+        for g in self.groups:
+            for b, m in enumerate(g.members):
+                out[m] = g.growth.select([b])
+        return out
+
+    def step(self, external):
+        """One brain step (see ``emulator.brain.BrainState.step``); every channel's value,
+        flat in module order."""
+        new = np.zeros_like(self.values)
+        for g in self.groups:
+            new[g.out_idx] = g.burst(self.values, external, self.brain.steps)
+        self.values = new
+        self.brain_steps += 1
+        return new.copy()
+
+    def phenotypes(self):
+        """Every module's current state, one ``Phenotype`` (of one module) each."""
+        out = [None] * len(self.brain.modules)
+        for g in self.groups:
+            ph = g.state.phenotype()
+            for b, m in enumerate(g.members):
+                out[m] = ph.select([b])
+        return out
+
+
+def run_brain(brain: Brain, inputs=None, n_steps=1, channels=False, progress=None, state=None):
+    """Run ``n_steps`` brain steps; a ``BrainTrace`` (see ``emulator.brain.run_brain``)."""
+    ext = brain.check_inputs(inputs, n_steps)
+    state = BrainState(brain) if state is None else state
+    flat = np.zeros((ext.shape[0], brain.n_channels_total), np.int64)
+    for t in range(ext.shape[0]):
+        flat[t] = state.step(ext[t])
+        if progress is not None:
+            progress(t + 1)
+    per = None
+    if channels:
+        per = tuple(flat[:, o:o + m.config.n_channels].copy()
+                    for o, m in zip(brain.channel_offsets, brain.modules))
+    return BrainTrace(flat[:, brain.output_channels].copy(), per)
