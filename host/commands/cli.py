@@ -24,6 +24,7 @@ COMMANDS = {
     "synth": ("host.commands.synth", "synthesise and place the machine for an FPGA"),
     "build": ("host.commands.build", "build the serial machine's bitstream for a board"),
     "prove": ("host.commands.prove", "prove the cell rule and the window's taps formally"),
+    "brain": ("host.commands.brain", "check or run a brain of many connected modules"),
 }
 
 

@@ -1,0 +1,197 @@
+"""Check or run a brain: a cbm-brain file of many CoDi modules and their connections.
+
+``cbm brain check FILE [--grow]`` validates the brain (and every chromosome file it names)
+and prints a summary; ``--grow`` also grows every module and counts its cells.
+``cbm brain run FILE --steps N [--device engine|emulator] [--inputs FILE] [--channels]
+--out DIR`` runs N brain steps and writes ``DIR/trains.json`` (every external output's
+value per brain step; with ``--channels`` every module channel's too) and
+``DIR/trains.png``.  Both devices give the same bytes; everything is checked before DIR is
+created (docs/brain.md).
+"""
+
+import json
+import os
+
+from machine.brain import Brain, DriveMode
+from machine.checks import check_int
+from machine.errors import CbmError, ConfigError
+from machine.files import check_output_folder, write_atomic
+
+__all__ = ["configure", "main", "trains_document", "trains_text", "TRAINS_FORMAT",
+           "TRAINS_FILE", "FIGURE_FILE", "DEVICES", "MAX_BRAIN_STEPS"]
+
+TRAINS_FORMAT = "cbm-brain-trains"
+TRAINS_FILE = "trains.json"
+FIGURE_FILE = "trains.png"
+#: where a brain runs (the gateware's run modes come later)
+DEVICES = ("engine", "emulator")
+MAX_BRAIN_STEPS = 10_000_000
+
+
+def configure(p):
+    sub = p.add_subparsers(dest="action", metavar="ACTION", parser_class=type(p), required=True)
+    c = sub.add_parser("check", help="validate a brain file and print its summary",
+                       description="Validate a brain file (and the chromosome files it names) "
+                                   "and print a summary.")
+    c.add_argument("brain", metavar="FILE", help="the cbm-brain file")
+    c.add_argument("--grow", action="store_true",
+                   help="also grow every module (compiled engine) and count its cells")
+    r = sub.add_parser("run", help="run a brain and write its output trains",
+                       description="Run a brain for --steps brain steps and write the external "
+                                   "outputs' trains (trains.json, trains.png) into --out.")
+    r.add_argument("brain", metavar="FILE", help="the cbm-brain file")
+    r.add_argument("--steps", type=int, required=True, help="brain steps to run")
+    r.add_argument("--device", default="engine",
+                   help="engine (the compiled model, default) or emulator (the numpy golden "
+                        "model); the same bits")
+    r.add_argument("--inputs", metavar="FILE", default=None,
+                   help="the external inputs' drives per brain step, a cbm-brain-inputs file "
+                        "(default: every input 0)")
+    r.add_argument("--channels", action="store_true",
+                   help="also record every module channel's value in trains.json")
+    r.add_argument("--out", required=True, help="output folder")
+    for q in (c, r):
+        p.subparsers.append(q)
+
+
+def main(args):
+    return _check(args) if args.action == "check" else _run(args)
+
+
+# --- check -------------------------------------------------------------------------------------
+
+def _cell(c):
+    return "(" + ", ".join(map(str, c)) + ")"
+
+
+def _plural(n, word):
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def summary(brain: Brain, source, growth=None):
+    """The lines ``cbm brain check`` prints (``growth``: each module's ``GrowthResult``)."""
+    from engine.brain import config_groups
+    mods = brain.modules
+    lines = [f"brain {source}: {_plural(len(mods), 'module')} "
+             f"({_plural(len(config_groups(brain)), 'configuration')}, "
+             f"{sum(m.config.n_cells for m in mods)} cells), "
+             f"{_plural(len(brain.connections), 'connection')}, "
+             f"{_plural(len(brain.inputs), 'external input')}, "
+             f"{_plural(len(brain.outputs), 'external output')}, "
+             f"{brain.steps} signaling steps per brain step"]
+    if brain.description:
+        lines.append(f"  {brain.description}")
+    for k, m in enumerate(mods):
+        cfg = m.config
+        X, Y, Z = cfg.size
+        text = (f"module {m.name}: {X}x{Y}x{Z} {cfg.preset.name}, {cfg.n_cells} cells, "
+                f"{_plural(cfg.n_inputs, 'input cell')}, channels {', '.join(cfg.channel_names) or 'none'}, "
+                f"drive_max {cfg.drive_max}, neuron activity {cfg.neuron_activity.value}, "
+                f"chromosome {m.chromosome or 'inline'}")
+        if growth is not None:
+            g = growth[k]
+            n = {key: int(v[0]) for key, v in g.phenotype.counts().items()}
+            text += (f"; grown in {int(g.ticks[0])} ticks{'' if g.stable[0] else ' (tick limit)'}: "
+                     f"{n['neurons']} neurons, {n['axons']} axons, {n['dendrites']} dendrites")
+        lines.append(text)
+    for c in brain.connections:
+        how = f"spike, level {c.level}" if c.mode is DriveMode.SPIKE else "clamp"
+        cell = mods[c.target].config.input_cells[c.input]
+        lines.append(f"connection {brain.describe(c)} {_cell(cell)} ({how})")
+    for k, inp in enumerate(brain.inputs):
+        to = ", ".join(f"{mods[m].name} input {i} {_cell(mods[m].config.input_cells[i])}"
+                       for m, i in inp.targets)
+        lines.append(f"external input {inp.name} -> {to} (drives 0..{brain.input_drive_max(k)})")
+    for out in brain.outputs:
+        lines.append(f"external output {out.name} <- {mods[out.module].name}."
+                     f"{mods[out.module].config.channel_names[out.channel]}")
+    return lines
+
+
+def _check(args):
+    brain = Brain.load(args.brain)
+    growth = None
+    if args.grow:
+        from engine.brain import BrainState
+        growth = BrainState(brain).growth
+    for line in summary(brain, args.brain, growth):
+        print(line)
+    return 0
+
+
+# --- run ---------------------------------------------------------------------------------------
+
+def _device(text):
+    if text in DEVICES:
+        return text
+    from host.device import DeviceSpec
+    try:
+        DeviceSpec.parse(text, None)
+        known = True
+    except CbmError:
+        known = False
+    if known:
+        raise ConfigError(f"--device {text}: a brain runs on engine or emulator only (the "
+                          f"gateware's brain run modes are not done yet)")
+    raise ConfigError(f"--device must be engine or emulator, not {text!r}")
+
+
+def trains_document(brain: Brain, trace, n_steps):
+    """The mapping of ``trains.json``: the run's shape and every external output's values
+    per brain step (and with channels, every module channel's as ``MODULE.CHANNEL``)."""
+    doc = {"format": TRAINS_FORMAT, "version": 1, "brain_steps": int(n_steps),
+           "signal_steps": brain.steps,
+           "outputs": {name: [int(v) for v in trace.outputs[:, k]]
+                       for k, name in enumerate(brain.output_names)}}
+    if trace.channels is not None:
+        doc["channels"] = {f"{m.name}.{ch}": [int(v) for v in values[:, j]]
+                           for m, values in zip(brain.modules, trace.channels)
+                           for j, ch in enumerate(m.config.channel_names)}
+    return doc
+
+
+def trains_text(doc):
+    """``trains.json``'s text: one line per field and per train (deterministic)."""
+    lines = []
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            inner = [f"  {json.dumps(k)}: {json.dumps(v, separators=(',', ':'))}" for k, v in value.items()]
+            body = "{\n" + ",\n".join(inner) + "\n }" if inner else "{}"
+            lines.append(f" {json.dumps(key)}: {body}")
+        else:
+            lines.append(f" {json.dumps(key)}: {json.dumps(value)}")
+    return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+def _run(args):
+    # every argument and input file is checked before --out is created or touched
+    n_steps = check_int(args.steps, "--steps", 1, MAX_BRAIN_STEPS)
+    device = _device(args.device)
+    check_output_folder(args.out, "--out")
+    brain = Brain.load(args.brain)
+    inputs = brain.load_inputs(args.inputs, n_steps) if args.inputs else brain.check_inputs(None, n_steps)
+    if device == "engine":
+        from engine.brain import run_brain
+    else:
+        from emulator.brain import run_brain
+    from host.evolution.progress import Progress
+    bar = Progress(n_steps, label=f"brain {device}")
+    try:
+        trace = run_brain(brain, inputs, n_steps, channels=args.channels,
+                          progress=lambda done: bar.update(done) if done % 16 == 0 or done == n_steps else None)
+    finally:
+        bar.close()
+    from host.plots.brain import plot_brain_trains
+    os.makedirs(args.out, exist_ok=True)
+    trains = os.path.join(args.out, TRAINS_FILE)
+    figure = os.path.join(args.out, FIGURE_FILE)
+    write_atomic(trains, trains_text(trains_document(brain, trace, n_steps)))
+    plot_brain_trains(brain.output_names, trace.outputs, figure,
+                      title=f"{os.path.basename(args.brain)}: external outputs per brain step "
+                            f"({brain.steps} signaling steps each; red: the 1-bit train)")
+    active = ", ".join(f"{n} {int((trace.outputs[:, k] > 0).sum())}/{n_steps}"
+                       for k, n in enumerate(brain.output_names)) or "no external outputs"
+    print(f"brain {args.brain}, device {device}: {n_steps} brain steps of {brain.steps} signaling "
+          f"steps; active steps: {active}")
+    print(f"wrote {trains}, {figure}")
+    return 0
