@@ -1,0 +1,142 @@
+"""``cbm brain check`` and ``cbm brain run`` on the example brain: the summary, the trains
+file (identical bytes from the engine and the golden model, and equal to the run mode's
+values), the figure, and bad input (one stderr line, status 2, nothing written)."""
+
+import contextlib
+import io
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+import emulator.brain
+from host.commands.cli import main as cbm
+from machine.brain import Brain
+from repo_paths import BRAINS
+from snapshots import snapshot
+
+
+@pytest.fixture()
+def work(tmp_path):
+    """A folder holding a copy of the example brain (loop3.json, its hub, its inputs)."""
+    shutil.copytree(BRAINS, tmp_path / "brains")
+    return tmp_path
+
+
+def _call(folder, argv):
+    out, err = io.StringIO(), io.StringIO()
+    old = os.getcwd()
+    os.chdir(folder)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            rc = cbm(argv)
+    finally:
+        os.chdir(old)
+    return rc, out.getvalue(), err.getvalue()
+
+
+def test_check_prints_the_summary(work):
+    rc, out, err = _call(work, ["brain", "check", "brains/loop3.json", "--grow"])
+    assert rc == 0 and err == "", err
+    lines = out.splitlines()
+    assert lines[0].startswith("brain brains/loop3.json: 3 modules (2 configurations, 344 cells), "
+                               "4 connections, 1 external input, 2 external outputs, 8 signaling steps")
+    assert any(ln.startswith("module hub: 6x6x6 codi-1bit, 216 cells, 2 input cells") and
+               "chromosome loop3-hub.json; grown in" in ln and "neurons" in ln for ln in lines)
+    assert "connection hub.out -> right input 0 (0, 1, 2) (clamp)" in lines
+    assert "external input light -> left input 0 (0, 1, 2) (drives 0..15)" in lines
+    assert "external output motor <- right.out" in lines
+
+
+def test_run_writes_the_same_trains_on_both_devices(work):
+    runs = {}
+    for device in ("engine", "emulator"):
+        rc, out, err = _call(work, ["brain", "run", "brains/loop3.json", "--steps", "48", "--device",
+                                    device, "--inputs", "brains/loop3.inputs.json", "--channels",
+                                    "--out", f"out-{device}"])
+        assert rc == 0 and err == "", err
+        assert f"wrote out-{device}/trains.json, out-{device}/trains.png" in out
+        assert (work / f"out-{device}" / "trains.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        runs[device] = (work / f"out-{device}" / "trains.json").read_bytes()
+    assert runs["engine"] == runs["emulator"]
+    doc = json.loads(runs["engine"])
+    assert doc["format"] == "cbm-brain-trains" and doc["version"] == 1
+    assert (doc["brain_steps"], doc["signal_steps"]) == (48, 8)
+    assert sorted(doc["outputs"]) == ["motor", "probe"]
+    assert sorted(doc["channels"]) == ["hub.out", "left.out", "right.out"]
+    brain = Brain.load(BRAINS / "loop3.json")
+    t = emulator.brain.run_brain(brain, brain.load_inputs(BRAINS / "loop3.inputs.json", 48), 48)
+    assert np.array([doc["outputs"]["motor"], doc["outputs"]["probe"]]).T.tolist() == t.outputs.tolist()
+    assert doc["outputs"]["motor"] == doc["channels"]["right.out"]
+    # without --inputs every external input is 0; without --channels only the outputs
+    rc, out, err = _call(work, ["brain", "run", "brains/loop3.json", "--steps", "5", "--out", "quiet"])
+    assert rc == 0, err
+    doc = json.loads((work / "quiet" / "trains.json").read_text())
+    assert "channels" not in doc and len(doc["outputs"]["motor"]) == 5
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--steps", "0"], "--steps must be an integer in 1..10000000"),
+    (["--steps", "-3"], "--steps must be an integer"),
+    (["--steps", "x"], "--steps"),
+    (["--steps", "4", "--device", "sim"], "--device sim: a brain runs on engine or emulator only"),
+    (["--steps", "4", "--device", "gpu"], "--device must be engine or emulator, not 'gpu'"),
+    (["--steps", "4", "--inputs", "nowhere.json"], "nowhere.json does not exist"),
+    (["--steps", "60", "--inputs", "brains/loop3.inputs.json"], "gives 48 drives, fewer than the 60"),
+    (["--steps", "4", "--inputs", "brains/loop3.json"], "not a brain inputs file"),
+    (["--steps", "4", "--out", "brains/loop3.json"], "exists and is not a folder"),
+])
+def test_bad_run_options(work, argv, words):
+    _refused(work, ["brain", "run", "brains/loop3.json", "--out", "new", *argv], words)
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: d["connections"][0]["to"].update(module="nope"), "connections[0] (left.out -> nope input 0)"),
+    (lambda d: d["connections"][1]["to"].update(module="left", input=1),
+     "input 1 (3, 2, 1) of module 'left' has two sources"),
+    (lambda d: d.update(version=7), "version 7"),
+    (lambda d: d["modules"][2].update(size=[6, 6, 5]),
+     "module 'hub': loop3-hub.json: chromosome is for a 6x6x6 box but the configuration size is 6x6x5"),
+])
+def test_a_bad_brain_is_refused_by_both_actions(work, change, words):
+    path = work / "brains" / "loop3.json"
+    d = json.loads(path.read_text())
+    change(d)
+    path.write_text(json.dumps(d))
+    for argv in (["brain", "check", "brains/loop3.json"],
+                 ["brain", "run", "brains/loop3.json", "--steps", "3", "--out", "new"]):
+        msg = _refused(work, argv, words)
+        assert msg.startswith(f"cbm brain: error: brains/loop3.json: "), msg
+
+
+def test_a_missing_action_or_file(work):
+    _refused(work, ["brain"], "ACTION")
+    _refused(work, ["brain", "check", "none.json"], "none.json does not exist")
+    os.mkfifo(work / "fifo.json")
+    _refused(work, ["brain", "check", "fifo.json"], "is a named pipe (FIFO), not a regular file")
+
+
+def _refused(folder, argv, words):
+    before = snapshot(folder)
+    rc, out, err = _call(folder, argv)
+    lines = err.strip().splitlines()
+    assert rc == 2, (argv, rc, out, err)
+    assert len(lines) == 1 and "Traceback" not in err, lines
+    assert words in lines[0], (words, lines[0])
+    assert snapshot(folder) == before, "a file was created or changed"
+    return lines[0]
+
+
+def test_every_file_is_written_atomically(work):
+    """Two write points per file (machine.files.write_atomic): the brain file and the
+    run's trains and figure."""
+    from machine.files import write_points
+    write_points(reset=True)
+    rc, _, err = _call(work, ["brain", "run", "brains/loop3.json", "--steps", "3", "--out", "o"])
+    assert rc == 0, err
+    assert write_points() == 4 and sorted(os.listdir(work / "o")) == ["trains.json", "trains.png"]
+    write_points(reset=True)
+    Brain.load(BRAINS / "loop3.json").save(work / "again.json", inline=True)
+    assert write_points() == 2
