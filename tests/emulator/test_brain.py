@@ -113,3 +113,18 @@ def test_state_holds_every_module():
     ph = st.phenotypes()
     assert [p.n_modules for p in ph] == [1, 1] and st.brain_steps == 1
     assert int(ph[0].acc[0, 0]) == 0 and int(ph[0].sig[0, 0]) == 1     # a fired on the last step
+
+
+def test_the_documented_example(tmp_path):
+    """docs/brain.md's complete brain file reads and gives its worked table."""
+    import re
+    from machine import Chromosome
+    from repo_paths import REPO
+    text = (REPO / "docs" / "brain.md").read_text()
+    doc = re.search(r"```json\n(\{\n \"format\": \"cbm-brain\".*?)```", text, re.S).group(1)
+    (tmp_path / "two.json").write_text(doc)
+    Chromosome(np.array([1 << NS_BIT]), (1, 1, 1), "cho-song").save(tmp_path / "b.json")
+    brain = Brain.load(tmp_path / "two.json")
+    assert brain.modules[1].chromosome == "b.json" and brain.description == "two lone neurons in a chain"
+    t = run_brain(brain, {"x": [3, 0, 1, 0, 0]}, 5)
+    assert t.outputs[:, 0].tolist() == [4, 0, 1, 0, 0] and t.outputs[:, 1].tolist() == [0, 1, 0, 1, 0]
