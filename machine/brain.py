@@ -553,8 +553,8 @@ class _Reader:
             c = tuple(i)
             if not cfg.box.contains(c):
                 X, Y, Z = cfg.size
-                raise ConfigError(f"{what}: cell {_cell_text(c)} is outside module {mod.name!r}'s "
-                                  f"{X}x{Y}x{Z} box")
+                raise ConfigError(f"{what}: cell {_cell_text(c)} is outside the {X}x{Y}x{Z} box "
+                                  f"of module {mod.name!r}")
             if c not in cfg.input_cells:
                 raise ConfigError(f"{what}: cell {_cell_text(c)} is not an input cell of module "
                                   f"{mod.name!r} (its input cells: "

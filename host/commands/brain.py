@@ -17,7 +17,7 @@ from machine.checks import check_int
 from machine.errors import CbmError, ConfigError
 from machine.files import check_output_folder, write_atomic
 
-__all__ = ["configure", "main", "trains_document", "trains_text", "TRAINS_FORMAT",
+__all__ = ["configure", "main", "summary", "trains_document", "trains_text", "TRAINS_FORMAT",
            "TRAINS_FILE", "FIGURE_FILE", "DEVICES", "MAX_BRAIN_STEPS"]
 
 TRAINS_FORMAT = "cbm-brain-trains"
