@@ -7,13 +7,10 @@ Two of them, each proven by ``host.toolchain.prove``:
 (``hdl.sweep.lane_activity``) beside the spec's transcription (``SpecCell``), which sees the
 same inputs ``stages`` cycles later through delay registers of its own.  Every input is a
 port, free in every cycle; ``ok`` is 1 when each output of the gateware equals what the
-spec says of the inputs of ``stages`` cycles before, and ``assumed`` is 1 when the inputs
-lie in the domain the spec defines:
-
-- every gate (the cell's and each neighbour's) is 0..5 (the spec's range of a gate);
-- anything else: any type, 2-bit sig (-2..1, beyond the signal values that the growth and
-  signaling of a module reach: ``SpecCell`` defines the rule there), acc, sign mask, growth
-  masks, ticks, drive, ``signal``, ``valid`` and reset.
+spec says of the inputs of ``stages`` cycles before.  There is no assumption on the inputs:
+every bit pattern of every field, gates 6 and 7 and sig -2 included, where ``SpecCell``'s
+sentences still define a result (no direction is an axon direction of a gate beyond 5, and
+such a gate has no parent to copy), and reset in any cycle.
 
 The cell is a pipeline without feedback, so its outputs depend on the inputs of the last
 ``stages + 1`` cycles only: ``ok`` holding in cycle ``stages + 1`` from any initial state
@@ -67,8 +64,7 @@ class CellMiter(wiring.Component):
     """The gateware cell rule against the spec's, over every input (see the module).
 
     ``ok``: every check holds; ``bad``: one bit per ``CELL_CHECKS`` entry that fails, and
-    ``got{k}`` / ``want{k}`` its two sides (the gateware's value, the spec's);
-    ``assumed``: the inputs are in the spec's domain.
+    ``got{k}`` / ``want{k}`` its two sides (the gateware's value, the spec's).
     """
 
     def __init__(self, preset="cho-song", activity=NeuronActivity.FIRED, drive_bits=4, stages=0):
@@ -86,7 +82,7 @@ class CellMiter(wiring.Component):
         sides = {f"{side}{k}": Out(shape) for k, shape in enumerate(self.check_shapes)
                  for side in ("got", "want")}
         super().__init__({**{name: In(shape) for name, shape in self.inputs},
-                          "ok": Out(1), "assumed": Out(1), "bad": Out(len(CELL_CHECKS)), **sides})
+                          "ok": Out(1), "bad": Out(len(CELL_CHECKS)), **sides})
 
     def elaborate(self, platform):
         m = Module()
@@ -143,8 +139,6 @@ class CellMiter(wiring.Component):
                 checks.append((f"{port}.{f}", getattr(cell, port)[f], v))
         self._check(m, checks)
 
-        domain = [self.gate <= 5] + [getattr(self, f"nbr{d}_gate") <= 5 for d in range(6)]
-        m.d.comb += self.assumed.eq(Cat(*domain).all())
         return m
 
     def _check(self, m, checks):

@@ -8,7 +8,9 @@ takes the cell and its six neighbours field by field (``nbr_type[d]`` is the typ
 ``nbr(c, d)``) and gives each result field by field.  Only the preset's numbers come from
 ``machine.presets`` (the contract every model reads).
 
-The rule is defined on every 2-bit sig (-2..1), as the golden model and the gateware are:
+The rule is defined on every bit pattern of the inputs, as the golden model and the
+gateware are: a gate of 6 or 7 names no direction (no axon direction, no parent), and
+every 2-bit sig (-2..1) enters the sums as its value;
 the spec's rules are sums, except codi-1bit's dendrite, "OR of inputs", which the spec
 defines on its signal values 0 and 1 only.  There it is the OR; on any other input values it
 is ``docs/model.md``'s one dendrite rule for both presets, the clamp of the sum to -1..1

@@ -5,7 +5,7 @@ Two kinds, each a miter of ``hdl.formal.miters`` converted to RTLIL and proven b
 
 - ``CellProof``: the pipelined cell rule (``hdl.cell``, its register stages and the lane's
   channel contribution) equals the spec's transcription (``hdl.formal.spec_cell``) for
-  every input in the spec's domain, from any register state: a bounded check of
+  every input, from any register state: a bounded check of
   ``stages + 1`` cycles with every register free at the start, complete for a pipeline
   without feedback;
 - ``WindowProof``: the sweep window gives every lane of every centre of one pass its own
@@ -91,7 +91,7 @@ class CellProof:
         # every register free at the start (no init values), the outputs checked once the
         # pipeline holds only inputs of the run
         return ("attrmap -remove init; "
-                f"sat -seq {self.stages + 1} -prove-skip {self.stages} -prove ok 1 -set assumed 1 "
+                f"sat -seq {self.stages + 1} -prove-skip {self.stages} -prove ok 1 "
                 "-show-inputs -show-outputs")
 
     def counterexample(self, miter, table):

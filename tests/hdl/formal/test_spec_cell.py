@@ -18,7 +18,8 @@ CASES = 600
 
 
 def domain_cases(preset, n, rng, drive_max):
-    """``n`` cases of the proof's domain: gates 0..5, any 2-bit sig (-2..1; half of the
+    """``n`` cases: gates 0..5 (the golden model's range: beyond it ``SpecCell`` alone defines
+    the rule), any 2-bit sig (-2..1; half of the
     codi-1bit cases only its signal values 0 and 1, where the spec's OR applies); a third of
     them extreme: every neighbour an axon or a firing neuron with the same extreme sig, so
     that the sums reach their ends."""

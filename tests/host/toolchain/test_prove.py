@@ -1,8 +1,8 @@
 """host.toolchain.prove and ``cbm prove``: the formal proofs hold, and fail on planted bugs
 with a counterexample in words.
 
-The default run proves one cell configuration (the machine's default: cho-song, two rule
-stages) and one window, and plants a bug of each kind to show that a proof can fail and
+The default run proves two cell configurations (the machine's default, cho-song with two
+rule stages, and codi-1bit under neuron activity "input") and one window, and plants a bug of each kind to show that a proof can fail and
 what it then says; the slow run proves everything ``cbm prove --windows thorough`` does,
 plus a custom preset and the widest drive.
 """
@@ -35,6 +35,7 @@ def proven(proofs):
 
 def test_the_default_cell_rule_and_a_window_are_proven():
     proofs = (prove.cell_proofs(["cho-song"], ["fired"], [2])
+              + prove.cell_proofs(["codi-1bit"], ["input"], [2])
               + prove.window_proofs([((4, 2, 2), 2, (True, True))]))
     for r in proven(proofs):
         assert r.proven, r.counterexample
