@@ -266,3 +266,66 @@ def test_cell_parameters_are_read_only():
     assert (c.stages, c.latency, MAX_STAGES) == (2, 2, 3)
     with pytest.raises(AttributeError):
         c.preset = get_preset("cho-song")
+
+
+# --- directed extremes: the widest sums the state words can make ------------------------
+
+def extreme_cases(preset, drive_max):
+    """Cases that drive every sum of the rule to its ends: all six neighbours axons holding
+    the same sig (-2, -1 or +1; an axon sends its sig every way, so every ``in[d]`` is that
+    sig) around a neuron, dendrite and axon of every gate; for a neuron also every
+    accumulator extreme and drive 0 or ``drive_max``, and (codi-1bit) the sign masks all
+    inhibitory, all excitatory and alternating.  Random cases seldom reach these: they
+    need a -2 (a written sig) on every side."""
+    p = preset
+    rows = []
+    masks = (0, 63, 0b010101) if p.sign_mask else (0,)
+    for gate in range(6):
+        for s in (-2, -1, 1):
+            for t in (2, 3):                       # axon, dendrite: acc and drive unused
+                rows.append((t, gate, 0, 0, s, 0))
+            for sign in masks:
+                for acc in (p.acc_min, -1, 0, p.acc_max):
+                    for drive in (0, drive_max):
+                        rows.append((1, gate, acc, sign, s, drive))
+    n = len(rows)
+    t, g, a, sign, s, drive = (np.array(v, np.int64) for v in zip(*rows))
+    return {
+        "type": t, "gate": g, "acc": a, "sig": np.zeros(n, np.int64), "sign": sign,
+        "n_type": np.full((n, 6), 2), "n_gate": np.tile(np.arange(6), (n, 1)),
+        "n_sig": np.repeat(s[:, None], 6, 1), "n_grow": np.zeros((n, 6), np.int64),
+        "drive": drive, "tick": np.zeros(n, np.int64), "signal": np.arange(n) % 2,
+    }
+
+
+@pytest.mark.parametrize("stages", range(MAX_STAGES + 1))
+@pytest.mark.parametrize("preset,drive_bits", [("cho-song", 4), ("codi-1bit", 4), (CUSTOM, 7)])
+def test_extreme_sums_match_the_local_rule(preset, drive_bits, stages):
+    """The neuron's weighted sum (``inp_sum``, what a channel counts under neuron_activity
+    "input"), the dendrite's sum, ``acc + drive`` and the accumulator's raw sum at their
+    ends, at every pipeline depth: a register or term one bit too narrow wraps only here
+    (codi-1bit's sum reaches +-10 with a -2 on five sides, cho-song's -8)."""
+    p = get_preset(preset)
+    drive_max = (1 << drive_bits) - 1
+    c = extreme_cases(p, drive_max)
+    want_grow, want_sig, want_changed = expected(p, c)
+    got_grow, got_sig, got_next, _, got_inp = run_cell(
+        p, c, drive_bits, stages, np.random.default_rng(stages) if stages else None)
+    want_inp = neuron_input_sum(p, c)
+    neuron = c["type"] == 1
+    # the cases reach the ends: the neuron's sum, and acc + s + drive beyond both bounds
+    lo, hi = (-10, 10) if p.sign_mask else (-8, 4)
+    assert (want_inp[neuron].min(), want_inp[neuron].max()) == (lo, hi)
+    raw = c["acc"] + want_inp + c["drive"]
+    assert raw[neuron].max() == p.acc_max + hi + drive_max and raw[neuron].min() == p.acc_min + lo
+    for name, got, want in (("grow_next", got_grow, want_grow), ("signal_next", got_sig, want_sig),
+                            ("next", got_next, np.where(c["signal"] == 1, want_sig, want_grow)),
+                            ("inp_sum", got_inp, want_inp)):
+        bad = np.flatnonzero(got != want)
+        assert bad.size == 0, (f"{p.name}, {stages} stages: {name} differs in {bad.size} of "
+                               f"{len(got)} cases; first: {describe(p, c, bad[0])}, got "
+                               f"{got[bad[0]]}, want {want[bad[0]]}")
+    # the dendrite's clamp saw both signs (its sum reaches -10 with -2 on five sides)
+    _, _, _, s = unpack_words(want_sig, p.acc_bits)
+    dend = c["type"] == 3
+    assert set(s[dend].tolist()) == {-1, 1}
