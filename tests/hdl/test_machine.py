@@ -21,6 +21,7 @@ from machine.presets import get_preset
 from hdl.machine import Machine
 from machine import face_centre_io, machine_config
 from host.device.protocol import Protocol
+from host.device.sim_driver import peek_phenotype, simulate
 
 from gateware_check import check_machine, chromosomes_for, make_config
 from machine import Design
@@ -284,3 +285,101 @@ def test_the_pipeline_depth_is_two_parameters(read_stages, rule_stages):
     design = Design(cfg, 2, read_stages=read_stages, rule_stages=rule_stages)
     assert design.timing.pass_period == 12 + 6 + read_stages + rule_stages + 3
     check_machine(design, chromosomes_for(cfg, 1, rng, dense=True), rng, bursts=4, steps=(1, 3))
+
+
+# --- directed: extreme neuron input sums through the whole machine ----------------------
+
+def _extreme_cases(preset):
+    """(gate, sign mask, acc, drive) of the centre neuron: the sum at both ends (codi-1bit:
+    +-10 from five inhibitory / excitatory sides of -2; cho-song: -8), the accumulator
+    and the drive at theirs."""
+    p = get_preset(preset)
+    if p.sign_mask:
+        return [(0, 0, p.acc_min, 15), (5, 63, p.acc_min, 0), (2, 0, p.acc_max, 15),
+                (3, 63, p.acc_max, 0)]
+    return [(0, 0, p.acc_min, 15), (3, 0, p.acc_max, 0), (4, 0, p.acc_min, 0)]
+
+
+@pytest.mark.parametrize("activity", ["fired", "input"])
+@pytest.mark.parametrize("preset", ["cho-song", "codi-1bit"])
+def test_extreme_neuron_input_sums_reach_the_channels(preset, activity):
+    """A neuron in the centre of a 3x3x3 box, its six neighbours axons holding sig -2 (a
+    written state; an axon sends it every way) whose parent is the neuron, the accumulator
+    and drive at their ends:
+    a 2-step burst's phenotype and channel sums (the neuron alone, and it with its
+    neighbours) equal the golden model's, under both neuron activity rules (under "input"
+    the channel adds the neuron's sum of +-10 / -8: the lane's registers must hold it)."""
+    from emulator import SignalState
+    from machine.phenotype import AXON, NEURON, Phenotype
+    p = get_preset(preset)
+    centre = (1, 1, 1)
+    nbrs = [(2, 1, 1), (0, 1, 1), (1, 2, 1), (1, 0, 1), (1, 1, 2), (1, 1, 0)]     # nbr(c, d)
+    cfg = MachineConfig((3, 3, 3), preset, input_cells=[centre], channels=[[centre], [centre] + nbrs],
+                        neuron_activity=activity)
+    N, c = cfg.n_cells, cfg.box.index(*centre)
+    mach = Machine(Design(cfg, 3))
+    seen, want = [], []
+    plans = []
+    for gate, sign, acc, drive in _extreme_cases(preset):
+        t, g = np.zeros(N, np.uint8), np.zeros(N, np.uint8)
+        a, s = np.zeros(N, np.int8), np.zeros(N, np.int8)
+        for d, nb in enumerate(nbrs):
+            i = cfg.box.index(*nb)
+            t[i], g[i], s[i] = AXON, d ^ 1, -2          # the parent: the centre
+        t[c], g[c], a[c] = NEURON, gate, acc
+        pheno = Phenotype(t[None], g[None], a[None], s[None])
+        segs = np.zeros(N, np.uint16)
+        segs[c] = sign << 7 if p.sign_mask else 0
+        plans.append((segs, pheno.words(p.acc_bits)[0], drive))
+        st = SignalState(cfg, pheno, segs[None])
+        out = st.burst(np.array([[drive]]), 2)[0]
+        want.append((out.tolist(), st.phenotype().words(p.acc_bits)[0].tolist()))
+
+    async def tb(ctx, drv):
+        for segs, words, drive in plans:
+            await drv.load_genotype(ctx, segs)
+            await drv.write_phenotype(ctx, words)
+            await drv.signal(ctx, [drive], 2)
+            out = (await drv.read_outputs(ctx)).result
+            seen.append((out.tolist(), peek_phenotype(ctx, mach).tolist()))
+
+    simulate(mach, tb)
+    for k, (got, exp) in enumerate(zip(seen, want)):
+        assert got[1] == exp[1], f"case {k}: phenotype after the burst"
+        assert got[0] == exp[0], f"case {k}: outputs {got[0]}, model {exp[0]}"
+    # the rule reached its ends: with "input" the neuron's sums; with "fired" a firing
+    first = [o[0] for o, _ in want]
+    if activity == "input":
+        assert min(first) == (-10 if p.sign_mask else -8) and (not p.sign_mask or max(first) == 10)
+    else:
+        assert max(first) >= 1
+
+
+@pytest.mark.xfail(strict=True, reason="open: the golden model (emulator.signaling) clips an axon's "
+                   "new sig to -1..1, the local rule and the gateware copy a written -2 unchanged")
+def test_a_written_minus_2_on_an_axon_ring_matches_the_golden_model():
+    """Two axons across codi-1bit's x wrap, each the other's parent, both written with sig
+    -2: after a step the golden model holds -1 in both (docs/machine.md: the rule leaves a
+    sig in -1..1, which the channel width assumes), the gateware and the local rule -2."""
+    from emulator import SignalState
+    from emulator.local_rule import reference_signal_step
+    from machine.phenotype import AXON, Phenotype
+    cfg = MachineConfig((2, 1, 1), "codi-1bit", channels=[[(0, 0, 0), (1, 0, 0)]])
+    pheno = Phenotype(np.full((1, 2), AXON, np.uint8), np.array([[1, 0]], np.uint8),
+                      np.zeros((1, 2), np.int8), np.full((1, 2), -2, np.int8))
+    segs = np.zeros((1, 2), np.uint16)
+    words = pheno.words()[0]
+    local = reference_signal_step(cfg, pheno, segs, np.zeros(2, np.int64)).sig[0].tolist()
+    st = SignalState(cfg, pheno, segs)
+    want = st.burst(np.zeros((1, 0), np.int64), 1)[0].tolist()
+    mach = Machine(Design(cfg, 1))
+    seen = {}
+
+    async def tb(ctx, drv):
+        await drv.write_phenotype(ctx, words)
+        await drv.signal(ctx, [], 1)
+        seen["out"] = (await drv.read_outputs(ctx)).result.tolist()
+
+    simulate(mach, tb)
+    assert local == [-2, -2]                       # the local rule: no clip
+    assert seen["out"] == want, (seen["out"], want)
