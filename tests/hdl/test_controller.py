@@ -6,6 +6,7 @@ commands (a burst of 0 steps, growing an all-zero genotype).
 """
 
 import numpy as np
+import pytest
 
 from emulator import grow
 from machine import protocol as proto
@@ -15,7 +16,7 @@ from machine.protocol import GrowAck
 from host.device.sim_driver import peek_phenotype, simulate
 from machine import Design, machine_config, random_chromosomes
 
-from gateware_check import slow_transaction
+from gateware_check import chromosomes_for, slow_transaction
 
 
 def test_a_pausing_host_gets_the_same_answers():
@@ -159,3 +160,44 @@ def test_status_grown_flag_and_growing_a_zero_genotype():
     assert seen[1] == GrowAck(4, True)          # one whole period of 4 ticks
     assert (seen[2].ticks, seen[2].stable, seen[2].grown) == (4, True, True)
     assert seen[3].grown is False
+
+
+@pytest.mark.parametrize("activity", ["fired", "input"])
+def test_grow_after_signal_leaves_the_last_bursts_sums(activity):
+    """SIGNAL, GROW, READ_OUTPUTS (and GROW after GROW, a new genotype, a burst after the
+    GROW): every answer equals the golden model's device (``EmulatorDevice``: READ_OUTPUTS
+    gives the last burst's sums, a GROW changes none of them, its acc and sig end at 0).
+    No other test reads the channels after a growth pass."""
+    from host.device.emulator import EmulatorDevice
+    rng = np.random.default_rng(12)
+    cfg = machine_config("4x4x2", "cho-song")
+    cells = [(x, y, z) for z in range(2) for y in range(4) for x in range(4)]
+    cfg = cfg.replace(input_cells=cells[::2], channels=[cells, cells[1::3], [(1, 1, 0), (2, 2, 1)]],
+                      neuron_activity=activity)
+    segs = chromosomes_for(cfg, 2, rng, dense=True)
+    d = [rng.integers(1, cfg.drive_max + 1, cfg.n_inputs) for _ in range(3)]
+    script = [("load_genotype", segs[0]), ("grow",), ("signal", d[0], 5), ("read_outputs",),
+              ("grow",), ("read_outputs",), ("read_phenotype",), ("grow",), ("read_outputs",),
+              ("signal", d[1], 3), ("grow",), ("read_outputs",), ("load_genotype", segs[1]),
+              ("grow",), ("read_outputs",), ("signal", d[2], 4), ("read_outputs",),
+              ("read_phenotype",)]
+    mach = Machine(Design(cfg, 2))
+    got = []
+
+    async def tb(ctx, drv):
+        for name, *args in script:
+            r = await getattr(drv, name)(ctx, *args)
+            got.append(r.result)
+
+    simulate(mach, tb)
+    emu = EmulatorDevice(mach.design, 1)
+    for (name, *args), g in zip(script, got):
+        w = getattr(emu, name)(*[a if isinstance(a, int) else np.asarray(a)[None] for a in args])
+        if name == "grow":
+            assert (g.ticks, g.stable) == (int(w[0][0]), bool(w[1][0]))
+        elif name in ("read_outputs", "read_phenotype"):
+            assert np.array_equal(g, w[0]), (name, g.tolist(), w[0].tolist())
+    # the sums after the GROWs were the bursts' own, and not zero
+    outs = [g for (name, *_), g in zip(script, got) if name == "read_outputs"]
+    assert np.abs(outs[0]).sum() > 0 and np.abs(outs[3]).sum() > 0
+    assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
