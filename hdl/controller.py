@@ -20,6 +20,7 @@ from amaranth.lib.memory import ReadPort, WritePort
 from amaranth.lib.wiring import In, Out
 from amaranth.utils import ceil_log2
 
+from machine.checks import check_int
 from machine.phenotype import word_bits
 
 from machine import protocol as proto
@@ -27,7 +28,12 @@ from .host_port import host_streams
 from .io import IOControl
 from .sweep import SweepControl
 
-__all__ = ["Controller"]
+__all__ = ["Controller", "check_counter_init"]
+
+
+def check_counter_init(counter_init):
+    """The test-only preset of the cycle counter: an integer in 0..2**48 - 1."""
+    return check_int(counter_init, "counter_init", 0, (1 << proto.CYCLE_BITS) - 1)
 
 
 class Controller(wiring.Component):
@@ -44,10 +50,15 @@ class Controller(wiring.Component):
     geno_wr : In(WritePort.Signature)     genotype memory (LOAD_GENOTYPE)
     pheno_rd, pheno_wr : In(...)          phenotype memory (READ/WRITE_PHENOTYPE), used only
                                           while the sweep is idle
+
+    ``counter_init`` (test-only) is the cycle counter's value after reset, so that a
+    simulation reaches STATUS's upper halves (2**32 cycles and more) in a few cycles; the
+    default 0 builds the shipped machine (the same Verilog).
     """
 
-    def __init__(self, design, pheno_row, geno_row):
+    def __init__(self, design, pheno_row, geno_row, *, counter_init=0):
         config, lanes = design.config, design.lanes
+        self._counter_init = check_counter_init(counter_init)
         self._design = design
         self._config = config
         self._lanes = lanes
@@ -57,7 +68,7 @@ class Controller(wiring.Component):
             **host_streams(),
             "busy": Out(1),
             "done": Out(1),
-            "cycles": Out(proto.CYCLE_BITS),
+            "cycles": Out(proto.CYCLE_BITS, init=self._counter_init),
             "sweep": Out(SweepControl()),
             "io": Out(IOControl(config)),
             "geno_wr": In(WritePort.Signature(addr_width=aw, shape=geno_row)),

@@ -26,7 +26,7 @@ from machine.errors import ConfigError
 
 from machine import protocol as proto
 from .cell import state_layout
-from .controller import Controller
+from .controller import Controller, check_counter_init
 from .host_port import machine_port
 from .io import IOUnit
 from .sweep import Sweep
@@ -38,18 +38,20 @@ class Machine(wiring.Component):
     """The whole machine for one configuration (see the module docstring).
 
     A ``Machine`` owns its memories and elaborates once: build a new one for every
-    simulation or conversion.
+    simulation or conversion.  ``counter_init`` (test-only): the cycle counter's value
+    after reset (``Controller``); the default 0 is the shipped machine.
     """
 
-    def __new__(cls, design, *, src_loc_at=0):
+    def __new__(cls, design, *, counter_init=0, src_loc_at=0):
         # checked before the object exists, so that a refused Machine is no Elaboratable
         # that Amaranth would later report as never elaborated
         if not isinstance(design, Design):
             raise ConfigError(f"the machine needs a machine.Design, not {type(design).__name__}")
         proto.check_channels(design.config)
+        check_counter_init(counter_init)
         return super().__new__(cls, src_loc_at=src_loc_at + 1)
 
-    def __init__(self, design, *, src_loc_at=0):
+    def __init__(self, design, *, counter_init=0, src_loc_at=0):
         config = design.config
         self._design = design
         self._config = config
@@ -64,7 +66,7 @@ class Machine(wiring.Component):
         self._geno_mem = Memory(shape=self._geno_row, depth=self._words, init=[])
         self._sweep = Sweep(design)
         self._io = IOUnit(design)
-        self._ctrl = Controller(design, self._pheno_row, self._geno_row)
+        self._ctrl = Controller(design, self._pheno_row, self._geno_row, counter_init=counter_init)
         self._elaborated = False
         super().__init__(machine_port())
 

@@ -7,6 +7,7 @@ commands (a burst of 0 steps, growing an all-zero genotype).
 
 import numpy as np
 import pytest
+from amaranth.sim import Simulator
 
 from emulator import grow
 from machine import protocol as proto
@@ -201,3 +202,82 @@ def test_grow_after_signal_leaves_the_last_bursts_sums(activity):
     outs = [g for (name, *_), g in zip(script, got) if name == "read_outputs"]
     assert np.abs(outs[0]).sum() > 0 and np.abs(outs[3]).sum() > 0
     assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
+
+
+async def _counted(ctx, mach, request, cycle):
+    """Send ``request`` and collect its packet, looking at every cycle (no sleeping on the
+    machine's own counter): ``(packet, accepted, done, cycle)``, cycles counted here."""
+    words, i, packet, accepted, done = list(request.words), 0, [], None, None
+    ctx.set(mach.rsp.ready, 1)
+    ctx.set(mach.cmd.payload, words[0])
+    ctx.set(mach.cmd.valid, 1)
+    while True:
+        _, _, ready, rvalid, rdata, rdone = await ctx.tick().sample(
+            mach.cmd.ready, mach.rsp.valid, mach.rsp.payload.as_value(), mach.done)
+        if i < len(words) and ready:
+            accepted = cycle if i == 0 else accepted
+            i += 1
+            ctx.set(mach.cmd.payload, words[i] if i < len(words) else 0)
+            ctx.set(mach.cmd.valid, i < len(words))
+        if rdone and done is None:
+            done = cycle
+        cycle += 1
+        if rvalid:
+            packet.append(rdata & 0xFFFFFFFF)
+            if rdata >> 32:
+                return packet, accepted, done, cycle
+
+
+def test_status_upper_halves_past_2_to_the_32_cycles():
+    """STATUS's upper halves (cycles[47:32], and accepted[47:32] | done[47:32] << 16 of the
+    command before) with the cycle counter preset (test-only ``counter_init``) so that a
+    GROW is accepted below ``H << 32 + 2**32`` and done above it: every field equals the
+    preset plus the cycles counted by the testbench."""
+    cfg = machine_config("2x2x2")
+    p = Protocol(Design(cfg, 1))
+    H = 0x1234
+    seen = {}
+
+    def build(init):
+        mach = Machine(Design(cfg, 1), counter_init=init)
+
+        async def tb(ctx):
+            cycle = 0
+            for name in ("status", "grow", "status", "info", "status"):
+                req = getattr(p, name)()
+                packet, acc, done, cycle = await _counted(ctx, mach, req, cycle)
+                seen.setdefault(init, []).append((name, req.decode(packet), acc, done))
+            await ctx.tick().repeat(3)
+        return mach, tb
+
+    # the GROW (the second command) is accepted 3 cycles before the low half wraps
+    probe, tb = build(0)
+    sim = Simulator(probe)
+    sim.add_clock(1e-8)
+    sim.add_testbench(tb)
+    sim.run()
+    grow_at = seen[0][1][2]
+    init = (H << 32) + (1 << 32) - 3 - grow_at
+    mach, tb = build(init)
+    sim = Simulator(mach)
+    sim.add_clock(1e-8)
+    sim.add_testbench(tb)
+    sim.run()
+    runs = seen[init]
+    assert [(n, a, d) for n, _, a, d in runs] == [(n, a, d) for n, _, a, d in seen[0]]
+    for k in (2, 4):                                    # each STATUS after a command
+        _, st, acc, _ = runs[k]
+        _, _, prev_acc, prev_done = runs[k - 1]
+        assert st.cycles == init + acc, (hex(st.cycles), hex(init + acc))
+        assert (st.last_accepted, st.last_done) == (init + prev_acc, init + prev_done)
+        assert st.cycles >> 32 == H + 1
+    g = runs[1]
+    assert (init + g[2]) >> 32 == H and (init + g[3]) >> 32 == H + 1    # the GROW straddles
+    assert runs[0][1].cycles == init + runs[0][2] and runs[0][1].cycles >> 32 == H
+
+
+@pytest.mark.parametrize("bad", [-1, 1 << 48, 1.0, True])
+def test_counter_init_is_checked(bad):
+    from machine.errors import ConfigError
+    with pytest.raises(ConfigError, match="counter_init must be an integer in 0..281474976710655"):
+        Machine(Design(machine_config("2x2x2"), 1), counter_init=bad)
