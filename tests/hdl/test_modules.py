@@ -201,3 +201,58 @@ def test_a_module_takes_its_data_words_without_bubbles():
     res = [r.decode(pk) for r, pk in zip(reqs, packets)]
     for st, want in ((res[2], timing.load_genotype()), (res[4], timing.write_phenotype())):
         assert st.last_waits == 0 and st.last_done - st.last_accepted == want
+
+
+def test_done_strobes_when_each_module_finishes():
+    """``done`` of the array and of each module: a command's module raises it exactly in
+    the cycle the timing model gives after the command word was accepted, also while its
+    acknowledge waits behind another module's in the order queue (module 2's short burst
+    ends during module 1's long one); the array's ``done`` is high in exactly the cycles
+    some module's is (MODULE, answered by the array itself, raises none)."""
+    cfg = MachineConfig("4x2x2")
+    design = Design(cfg, 2)
+    K, p, timing = 3, Protocol(design), design.timing
+    array = ModuleArray(design, K)
+    rounds = [[(1, p.signal([], 9), timing.signal(9)), (2, p.signal([], 2), timing.signal(2)),
+               (0, p.signal([], 5), timing.signal(5))],
+              [(0, p.grow(), timing.grow(1)), (2, p.signal([], 4), timing.signal(4)),
+               (1, p.signal([], 1), timing.signal(1))]]
+    want = {k: [] for k in range(K)}
+    seen = {"array": [], **{k: [] for k in range(K)}}
+
+    async def tb(ctx):
+        ctx.set(array.rsp.ready, 1)
+        cycle = 0
+        dones = Cat(array.done, *(mach.done for mach in array.machines))
+        for jobs in rounds:
+            words, owner = [], []                # each word, and (module, model cycles) of a header
+            for k, req, cycles in jobs:
+                words += p.module(k).words + req.words
+                owner += [None] + [(k, cycles)] + [None] * (len(req.words) - 1)
+            i, packets = 0, 0
+            ctx.set(Cat(array.cmd.payload, array.cmd.valid), words[0] | 1 << 32)
+            while packets < 2 * len(jobs):
+                _, _, ready, rvalid, rlast, d = await ctx.tick().sample(
+                    array.cmd.ready, array.rsp.valid, array.rsp.payload.last, dones)
+                if i < len(words) and ready:
+                    if owner[i] is not None:
+                        want[owner[i][0]].append(cycle + owner[i][1])
+                    i += 1
+                    ctx.set(Cat(array.cmd.payload, array.cmd.valid),
+                            words[i] | 1 << 32 if i < len(words) else 0)
+                for j, key in enumerate(["array", *range(K)]):
+                    if d >> j & 1:
+                        seen[key].append(cycle)
+                packets += rvalid & rlast
+                cycle += 1
+                assert cycle < 5000
+
+    sim = Simulator(array)
+    sim.add_clock(1e-8)
+    sim.add_testbench(tb)
+    sim.run()
+    for k in range(K):
+        assert seen[k] == want[k], (k, seen[k], want[k])
+    assert seen["array"] == sorted(c for k in range(K) for c in want[k])
+    # module 2 finished its first burst before module 1, whose answer came first
+    assert want[2][0] < want[1][0] and want[1][0] != want[0][0]
