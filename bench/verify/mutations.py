@@ -99,6 +99,33 @@ MUTANTS = [Mutant(*m) for m in [
      "module array: a machine offered a command word while the order queue is full"),
     ("array-module-ignored", "hdl/modules.py", "                    m.d.sync += sel.eq(arg[:idx_bits])",
      "                    m.d.sync += sel.eq(0)", "module array: MODULE acknowledged but not applied"),
+    # cell sums, burst sequences, STATUS and the module array (issue 20)
+    ("cell-sum-narrow", "hdl/cell.py", 's_neuron=cut.reg("sum", s_neuron, signed(INP_SUM_BITS)),',
+     's_neuron=cut.reg("sum", s_neuron, signed(INP_SUM_BITS - 1)),',
+     "the neuron's weighted sum registered one bit narrower (wraps at +-8 and beyond)"),
+    ("dendrite-sum-narrow", "hdl/cell.py", "total = tree_sum(Mux(g == d, 0, inp[d]) for d in range(6))\n",
+     "total = tree_sum(Mux(g == d, 0, inp[d]) for d in range(6))[:4].as_signed()\n",
+     "the dendrite's input sum one bit too narrow (a -2 on five sides clamps to +1)"),
+    ("acc-raw-narrow", "hdl/cell.py", 'raw=cut.reg("acc", raw, signed(self._acc_drive_bits + 2)),',
+     'raw=cut.reg("acc", raw, signed(self._acc_drive_bits)),',
+     "the accumulator's raw sum registered a bit too narrow (acc + drive + s wraps at its top)"),
+    ("input-sum-reg-narrow", "hdl/sweep.py", "wb_inp = Signal(data.ArrayLayout(signed(INP_SUM_BITS), L))",
+     "wb_inp = Signal(data.ArrayLayout(signed(INP_SUM_BITS - 1), L))",
+     "neuron_activity 'input': the write-back register of a neuron's sum one bit narrower"),
+    ("channels-cleared-by-grow", "hdl/controller.py",
+     '                                     s.grown.eq(0)]\n                        m.next = "GROW_START"',
+     '                                     s.grown.eq(0)]\n                        m.d.comb += self.io.clear.eq(1)\n'
+     '                        m.next = "GROW_START"',
+     "a GROW zeroes the channel sums (READ_OUTPUTS after it no longer gives the last burst's)"),
+    ("status-high-half-dropped", "hdl/controller.py", "m.d.comb += s.emit_word.eq(s.status_cycles[32:])",
+     "m.d.comb += s.emit_word.eq(0)", "STATUS word 2 (cycles[47:32]) always 0"),
+    ("status-done-high-half", "hdl/controller.py",
+     "m.d.comb += s.emit_word.eq(Cat(s.prev_acc[32:], s.prev_done[32:]))",
+     "m.d.comb += s.emit_word.eq(Cat(s.prev_acc[32:], s.prev_acc[32:]))",
+     "STATUS word 5: the previous command's done[47:32] replaced by its accepted[47:32]"),
+    ("array-done-module-0-only", "hdl/modules.py",
+     "self.done.eq(Cat(mach.done for mach in self._machines).any()),",
+     "self.done.eq(self._machines[0].done),", "module array: done strobes only for module 0"),
 ]]
 
 
