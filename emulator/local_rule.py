@@ -102,8 +102,8 @@ def signal_update(preset: Preset, type_, gate, acc, sig, sign_mask, nbr_type, nb
     t = np.asarray(type_)
     g = np.asarray(gate, np.int64)
     own = d[None, :] == g[:, None]
-    # axon copies its parent
-    axon_sig = inp[np.arange(M), g]
+    # axon copies its parent (clamped: a written -2 becomes -1, as for a dendrite)
+    axon_sig = np.clip(inp[np.arange(M), g], -1, 1)
     # dendrite: clamp(sum of inputs from d != gate); for 0/1 signals this is OR
     dend_sig = np.clip(np.where(own, 0, inp).sum(1), -1, 1)
     # neuron

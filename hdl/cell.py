@@ -222,10 +222,11 @@ class Cell(wiring.Component):
         # dendrite: clamp(sum of the inputs from d != gate, -1, 1)
         total = tree_sum(Mux(g == d, 0, inp[d]) for d in range(6))
         sig_dend = Mux(total > 0, 1, Mux(total < 0, -1, 0))
-        # axon: copies its parent (0 for a gate beyond 5)
+        # axon: copies its parent (0 for a gate beyond 5), clamped to -1..1 (a written -2)
         sig_axon = Const(0, signed(2))
         for d in reversed(range(6)):
             sig_axon = Mux(g == d, inp[d], sig_axon)
+        sig_axon = Mux(sig_axon == -2, -1, sig_axon)
         # growth: a blank cell with exactly one A becomes an axon, with no A and one D a dendrite
         blank = own.type == BLANK
         to_axon = blank & _onehot(a_in)

@@ -152,6 +152,10 @@ MUTANTS = [Mutant(*m) for m in [
     ("array-done-module-0-only", "hdl/modules.py",
      "self.done.eq(Cat(mach.done for mach in self._machines).any()),",
      "self.done.eq(self._machines[0].done),", "module array: done strobes only for module 0"),
+    # the written -2 on an axon (issue 20: found by the ring test, also the cell proof's)
+    ("axon-copies-minus-2", "hdl/cell.py", "        sig_axon = Mux(sig_axon == -2, -1, sig_axon)\n",
+     "", "an axon copies a written sig -2 instead of clamping it to -1 (the bug the ring test found)",
+     ("tests/host/toolchain/test_prove.py",)),
 ]]
 
 

@@ -10,7 +10,8 @@ takes the cell and its six neighbours field by field (``nbr_type[d]`` is the typ
 
 The rule is defined on every bit pattern of the inputs, as the golden model and the
 gateware are: a gate of 6 or 7 names no direction (no axon direction, no parent), and
-every 2-bit sig (-2..1) enters the sums as its value;
+every 2-bit sig (-2..1) enters the sums as its value, and an axon copies its parent's
+value clamped to -1..1 (``docs/model.md``: a -2 only a written state holds becomes -1);
 the spec's rules are sums, except codi-1bit's dendrite, "OR of inputs", which the spec
 defines on its signal values 0 and 1 only.  There it is the OR; on any other input values it
 is ``docs/model.md``'s one dendrite rule for both presets, the clamp of the sum to -1..1
@@ -31,6 +32,11 @@ WIDE = 10
 def opp(d):
     """The opposite direction: ``opp(d) = d ^ 1``."""
     return d ^ 1
+
+
+def _clamp(v):
+    """``clamp(v, -1, +1)``."""
+    return Mux(v > 1, 1, Mux(v < -1, -1, v))
 
 
 class SpecCell(Elaboratable):
@@ -141,8 +147,7 @@ class SpecCell(Elaboratable):
         ``clamp(sum, -1, +1)``; codi-1bit the OR of its 0/1 inputs (and, where an input is
         neither, the clamp of the sum: see the module)."""
         others = [Mux(self.gate == d, 0, inputs[d]) for d in range(6)]
-        total = sum(others)
-        clamp = Mux(total > 1, 1, Mux(total < -1, -1, total))
+        clamp = _clamp(sum(others))
         if self.preset.dual_axon:
             return clamp
         binary = Cat(*((v == 0) | (v == 1) for v in others)).all()
@@ -168,7 +173,7 @@ class SpecCell(Elaboratable):
             with m.Case(AXON):                            # copies its parent
                 for d in range(6):
                     with m.If(self.gate == d):
-                        m.d.comb += self.new_sig.eq(inputs[d])
+                        m.d.comb += self.new_sig.eq(_clamp(inputs[d]))
             with m.Case(DENDRITE):
                 m.d.comb += self.new_sig.eq(self.dendrite(inputs))
             with m.Case(NEURON):

@@ -355,12 +355,12 @@ def test_extreme_neuron_input_sums_reach_the_channels(preset, activity):
         assert max(first) >= 1
 
 
-@pytest.mark.xfail(strict=True, reason="open: the golden model (emulator.signaling) clips an axon's "
-                   "new sig to -1..1, the local rule and the gateware copy a written -2 unchanged")
 def test_a_written_minus_2_on_an_axon_ring_matches_the_golden_model():
     """Two axons across codi-1bit's x wrap, each the other's parent, both written with sig
-    -2: after a step the golden model holds -1 in both (docs/machine.md: the rule leaves a
-    sig in -1..1, which the channel width assumes), the gateware and the local rule -2."""
+    -2: after a step the golden model, the local rule and the gateware hold -1 in both (an
+    axon's copy is clamped to -1..1, docs/model.md: the rule leaves a sig in -1..1, which
+    the channel width assumes).  Found by this test: the local rule and the gateware used
+    to copy the -2, and the ring kept it forever."""
     from emulator import SignalState
     from emulator.local_rule import reference_signal_step
     from machine.phenotype import AXON, Phenotype
@@ -381,5 +381,5 @@ def test_a_written_minus_2_on_an_axon_ring_matches_the_golden_model():
         seen["out"] = (await drv.read_outputs(ctx)).result.tolist()
 
     simulate(mach, tb)
-    assert local == [-2, -2]                       # the local rule: no clip
+    assert local == [-1, -1]                       # the local rule clamps too
     assert seen["out"] == want, (seen["out"], want)
