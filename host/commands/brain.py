@@ -6,7 +6,9 @@ and prints a summary; ``--grow`` also grows every module and counts its cells.
 --out DIR`` runs N brain steps and writes ``DIR/trains.json`` (every external output's
 value per brain step; with ``--channels`` every module channel's too) and
 ``DIR/trains.png``.  Both devices give the same bytes; everything is checked before DIR is
-created (docs/brain.md).
+created (docs/brain.md).  ``cbm brain show FILE --out DIR`` draws the module graph
+(``DIR/brain.png``); ``cbm brain set FILE --module NAME --chromosome CHROM -o NEW`` writes a
+copy of the brain with one module's chromosome replaced.
 """
 
 import json
@@ -18,11 +20,12 @@ from machine.errors import CbmError, ConfigError
 from machine.files import check_output_folder, write_atomic
 
 __all__ = ["configure", "main", "summary", "trains_document", "trains_text", "TRAINS_FORMAT",
-           "TRAINS_FILE", "FIGURE_FILE", "DEVICES", "MAX_BRAIN_STEPS"]
+           "TRAINS_FILE", "FIGURE_FILE", "GRAPH_FILE", "DEVICES", "MAX_BRAIN_STEPS"]
 
 TRAINS_FORMAT = "cbm-brain-trains"
 TRAINS_FILE = "trains.json"
 FIGURE_FILE = "trains.png"
+GRAPH_FILE = "brain.png"
 #: where a brain runs (the gateware's run modes come later)
 DEVICES = ("engine", "emulator")
 MAX_BRAIN_STEPS = 10_000_000
@@ -50,12 +53,25 @@ def configure(p):
     r.add_argument("--channels", action="store_true",
                    help="also record every module channel's value in trains.json")
     r.add_argument("--out", required=True, help="output folder")
-    for q in (c, r):
+    v = sub.add_parser("show", help="draw the brain's module graph",
+                       description="Grow every module and draw the module graph (modules with "
+                                   "their neuron counts, connections, external inputs and "
+                                   "outputs) as DIR/brain.png.")
+    v.add_argument("brain", metavar="FILE", help="the cbm-brain file")
+    v.add_argument("--out", required=True, help="output folder")
+    st = sub.add_parser("set", help="write a copy of a brain with one module's chromosome replaced",
+                        description="Write a copy of the brain file whose module --module has the "
+                                    "chromosome of --chromosome (inline), e.g. an evolved best.json.")
+    st.add_argument("brain", metavar="FILE", help="the cbm-brain file")
+    st.add_argument("--module", required=True, help="the module's name")
+    st.add_argument("--chromosome", required=True, help="a cbm-chromosome file (.json or .npz)")
+    st.add_argument("-o", "--output", required=True, help="the new brain file")
+    for q in (c, r, v, st):
         p.subparsers.append(q)
 
 
 def main(args):
-    return _check(args) if args.action == "check" else _run(args)
+    return {"check": _check, "run": _run, "show": _show, "set": _set}[args.action](args)
 
 
 # --- check -------------------------------------------------------------------------------------
@@ -195,3 +211,61 @@ def _run(args):
           f"steps; active steps: {active}")
     print(f"wrote {trains}, {figure}")
     return 0
+
+
+# --- show --------------------------------------------------------------------------------------
+
+def _show(args):
+    check_output_folder(args.out, "--out")
+    brain = Brain.load(args.brain)
+    from engine.brain import BrainState
+    from host.plots.brain import plot_brain_graph
+    neurons = [int(g.phenotype.counts()["neurons"][0]) for g in BrainState(brain).growth]
+    os.makedirs(args.out, exist_ok=True)
+    path = os.path.join(args.out, GRAPH_FILE)
+    plot_brain_graph(brain, neurons, path, title=f"{os.path.basename(args.brain)}: "
+                     f"{_plural(len(brain.modules), 'module')}, "
+                     f"{_plural(len(brain.connections), 'connection')} (channel→input cell)")
+    print(f"brain {args.brain}: {_plural(len(brain.modules), 'module')}, "
+          f"{sum(neurons)} neurons grown; wrote {path}")
+    return 0
+
+
+# --- set ---------------------------------------------------------------------------------------
+
+def _set(args):
+    from machine import Chromosome
+    from machine.brain import BrainModule
+    from machine.files import check_output_file
+
+    brain = Brain.load(args.brain)
+    names = brain.module_names
+    if args.module not in names:
+        raise ConfigError(f"--module {args.module!r}: the brain has no such module "
+                          f"(its modules: {', '.join(names)})")
+    k = names.index(args.module)
+    old = brain.modules[k]
+    chrom = Chromosome.load(args.chromosome)
+    cfg = old.config
+    if tuple(chrom.size) != tuple(cfg.size) or chrom.preset != cfg.preset.name:
+        X, Y, Z = chrom.size
+        raise ConfigError(f"--chromosome {args.chromosome}: a {X}x{Y}x{Z} {chrom.preset} "
+                          f"chromosome, but module {old.name!r} is "
+                          f"{'x'.join(map(str, cfg.size))} {cfg.preset.name}")
+    check_output_file(args.output, "--output", error=ConfigError)
+    if os.path.abspath(args.output) == os.path.abspath(args.brain):
+        raise ConfigError("--output must not be the brain file itself (write a copy)")
+    mods = list(brain.modules)
+    mods[k] = BrainModule(old.name, cfg, chrom.segments)
+    new = Brain(mods, brain.connections, brain.inputs, brain.outputs, brain.steps, brain.description)
+    _save_beside(new, args.brain, args.output)
+    print(f"wrote {args.output}: brain {args.brain} with module {old.name}'s chromosome from "
+          f"{args.chromosome} (inline)")
+    return 0
+
+
+def _save_beside(brain, source, path):
+    """Save ``brain`` at ``path``: the other modules' chromosome files named as the source
+    brain named them where the new file sits beside it, else inline."""
+    same = os.path.abspath(os.path.dirname(path) or ".") == os.path.abspath(os.path.dirname(source) or ".")
+    brain.save(path, inline=not same)

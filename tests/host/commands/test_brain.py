@@ -140,3 +140,47 @@ def test_every_file_is_written_atomically(work):
     write_points(reset=True)
     Brain.load(BRAINS / "loop3.json").save(work / "again.json", inline=True)
     assert write_points() == 2
+
+
+def test_show_draws_the_module_graph(work):
+    rc, out, err = _call(work, ["brain", "show", "brains/loop3.json", "--out", "pic"])
+    assert rc == 0 and err == "", err
+    brain = Brain.load(BRAINS / "loop3.json")
+    neurons = sum(int(g.phenotype.counts()["neurons"][0]) for g in emulator.brain.BrainState(brain).growth)
+    assert f"3 modules, {neurons} neurons grown; wrote pic/brain.png" in out
+    assert (work / "pic" / "brain.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    _refused(work, ["brain", "show", "brains/loop3.json", "--out", "brains/loop3.json"],
+             "exists and is not a folder")
+
+
+def _chromosome(path, size, preset, seed):
+    from machine import Chromosome, MachineConfig, random_chromosomes
+    segs = random_chromosomes(MachineConfig(size, preset), 1, seed)[0]
+    Chromosome(segs, size, preset).save(path)
+    return segs
+
+
+def test_set_writes_a_copy_with_one_chromosome_replaced(work):
+    segs = _chromosome(work / "hub2.json", (6, 6, 6), "codi-1bit", 3)
+    rc, out, err = _call(work, ["brain", "set", "brains/loop3.json", "--module", "hub",
+                                "--chromosome", "hub2.json", "-o", "brains/loop3b.json"])
+    assert rc == 0 and err == "", err
+    old, new = Brain.load(BRAINS / "loop3.json"), Brain.load(work / "brains" / "loop3b.json")
+    assert new.modules[2].segments.tolist() == segs.tolist()
+    assert [m.segments.tolist() for m in new.modules[:2]] == [m.segments.tolist() for m in old.modules[:2]]
+    assert new.connections == old.connections and new.outputs == old.outputs
+    # beside the source, the other modules still name their chromosome files
+    assert [m.chromosome for m in new.modules] == [m.chromosome for m in old.modules[:2]] + [None]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--module", "nope", "--chromosome", "hub2.json"], "--module 'nope': the brain has no such module"),
+    (["--module", "left", "--chromosome", "hub2.json"],
+     "a 6x6x6 codi-1bit chromosome, but module 'left' is 4x4x4 cho-song"),
+    (["--module", "hub", "--chromosome", "none.json"], "none.json does not exist"),
+])
+def test_set_refuses_bad_input(work, argv, words):
+    _chromosome(work / "hub2.json", (6, 6, 6), "codi-1bit", 3)
+    _refused(work, ["brain", "set", "brains/loop3.json", *argv, "-o", "new.json"], words)
+    _refused(work, ["brain", "set", "brains/loop3.json", "--module", "hub", "--chromosome",
+                    "hub2.json", "-o", "brains/loop3.json"], "must not be the brain file itself")
