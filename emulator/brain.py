@@ -24,14 +24,17 @@ def connection_drive(connection, value, drive_max):
 
 
 class BrainState:
-    """A brain's modules, grown, and their channel values of the last brain step."""
+    """A brain's modules, grown, and their channel values of the last brain step.
 
-    def __init__(self, brain: Brain):
+    ``growth``: each module's ``GrowthResult`` to start from (``machine.brain_state``), instead
+    of growing them."""
+
+    def __init__(self, brain: Brain, growth=None):
         self.brain = brain
         self.growth = []
         self.modules = []
-        for m in brain.modules:
-            res = grow(m.config, m.segments[None])
+        for k, m in enumerate(brain.modules):
+            res = grow(m.config, m.segments[None]) if growth is None else growth[k]
             self.growth.append(res)
             self.modules.append(SignalState(m.config, res.phenotype, m.segments[None]))
         # every module's channel values in the previous brain step (0 before the first)

@@ -11,6 +11,8 @@ import json
 import numpy as np
 
 from machine.brain import Brain, BrainTrace, DriveMode
+from machine.phenotype import Phenotype
+from machine.results import GrowthResult
 
 from .growth import grow
 from .signaling import SignalState
@@ -31,11 +33,17 @@ def config_groups(brain: Brain):
 class _Group:
     """One batch: the modules of one configuration, and where their drives come from."""
 
-    def __init__(self, brain, config, members):
+    def __init__(self, brain, config, members, growth=None):
         self.config = config
         self.members = np.array(members, np.int64)
         segs = np.stack([brain.modules[m].segments for m in members])
-        self.growth = grow(config, segs)
+        if growth is None:
+            self.growth = grow(config, segs)
+        else:
+            parts = [growth[m] for m in members]
+            self.growth = GrowthResult(Phenotype.concat([g.phenotype for g in parts]),
+                                       np.concatenate([g.ticks for g in parts]),
+                                       np.concatenate([g.stable for g in parts]))
         self.state = SignalState(config, self.growth.phenotype, segs)
         row = {m: b for b, m in enumerate(members)}
         conns = [c for c in brain.connections if c.target in row]
@@ -64,11 +72,12 @@ class _Group:
 
 
 class BrainState:
-    """A brain's modules, grown in batches, and every channel's value of the last brain step."""
+    """A brain's modules, grown in batches, and every channel's value of the last brain step
+    (``growth``: see ``emulator.brain.BrainState``)."""
 
-    def __init__(self, brain: Brain):
+    def __init__(self, brain: Brain, growth=None):
         self.brain = brain
-        self.groups = [_Group(brain, cfg, members) for cfg, members in config_groups(brain)]
+        self.groups = [_Group(brain, cfg, members, growth) for cfg, members in config_groups(brain)]
         self.values = np.zeros(brain.n_channels_total, np.int64)
         self.brain_steps = 0
 

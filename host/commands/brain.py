@@ -52,6 +52,8 @@ def configure(p):
                         "(default: every input 0)")
     r.add_argument("--channels", action="store_true",
                    help="also record every module channel's value in trains.json")
+    r.add_argument("--state", metavar="FILE", default=None,
+                   help="start from this brain state (cbm brain grow) instead of growing")
     r.add_argument("--out", required=True, help="output folder")
     v = sub.add_parser("show", help="draw the brain's module graph",
                        description="Grow every module and draw the module graph (modules with "
@@ -59,6 +61,11 @@ def configure(p):
                                    "outputs) as DIR/brain.png.")
     v.add_argument("brain", metavar="FILE", help="the cbm-brain file")
     v.add_argument("--out", required=True, help="output folder")
+    g = sub.add_parser("grow", help="grow every module into a brain state file",
+                       description="Grow every module (compiled engine) and write the grown brain "
+                                   "as a cbm-brain-state file that cbm brain run --state starts from.")
+    g.add_argument("brain", metavar="FILE", help="the cbm-brain file")
+    g.add_argument("-o", "--output", required=True, help="the state file to write (.npz)")
     st = sub.add_parser("set", help="write a copy of a brain with one module's chromosome replaced",
                         description="Write a copy of the brain file whose module --module has the "
                                     "chromosome of --chromosome (inline), e.g. an evolved best.json.")
@@ -66,12 +73,12 @@ def configure(p):
     st.add_argument("--module", required=True, help="the module's name")
     st.add_argument("--chromosome", required=True, help="a cbm-chromosome file (.json or .npz)")
     st.add_argument("-o", "--output", required=True, help="the new brain file")
-    for q in (c, r, v, st):
+    for q in (c, r, v, g, st):
         p.subparsers.append(q)
 
 
 def main(args):
-    return {"check": _check, "run": _run, "show": _show, "set": _set}[args.action](args)
+    return {"check": _check, "run": _run, "show": _show, "grow": _grow, "set": _set}[args.action](args)
 
 
 # --- check -------------------------------------------------------------------------------------
@@ -186,14 +193,21 @@ def _run(args):
     check_output_folder(args.out, "--out")
     brain = Brain.load(args.brain)
     inputs = brain.load_inputs(args.inputs, n_steps) if args.inputs else brain.check_inputs(None, n_steps)
+    growth = None
+    if args.state:
+        from machine.brain_state import load_brain_state
+        growth = load_brain_state(args.state, brain)
     if device == "engine":
         from engine.brain import run_brain
     else:
         from emulator.brain import run_brain
     from host.evolution.progress import Progress
+    state = None
+    if growth is not None:
+        state = (engine_brain_state if device == "engine" else emulator_brain_state)(brain, growth)
     bar = Progress(n_steps, label=f"brain {device}")
     try:
-        trace = run_brain(brain, inputs, n_steps, channels=args.channels,
+        trace = run_brain(brain, inputs, n_steps, channels=args.channels, state=state,
                           progress=lambda done: bar.update(done) if done % 16 == 0 or done == n_steps else None)
     finally:
         bar.close()
@@ -269,3 +283,58 @@ def _save_beside(brain, source, path):
     brain named them where the new file sits beside it, else inline."""
     same = os.path.abspath(os.path.dirname(path) or ".") == os.path.abspath(os.path.dirname(source) or ".")
     brain.save(path, inline=not same)
+
+
+def engine_brain_state(brain, growth):
+    from engine.brain import BrainState
+    return BrainState(brain, growth)
+
+
+def emulator_brain_state(brain, growth):
+    from emulator.brain import BrainState
+    return BrainState(brain, growth)
+
+
+# --- grow --------------------------------------------------------------------------------------
+
+#: modules grown at once (the progress bar moves between batches)
+GROW_BATCH = 256
+
+
+def grow_brain(brain, progress=None):
+    """Every module's ``GrowthResult`` (compiled engine, modules of one configuration in
+    batches of ``GROW_BATCH``); ``progress(done)`` after each batch."""
+    import numpy as np
+    from engine import grow
+    from engine.brain import config_groups
+    out, done = [None] * len(brain.modules), 0
+    for cfg, members in config_groups(brain):
+        for at in range(0, len(members), GROW_BATCH):
+            part = members[at:at + GROW_BATCH]
+            res = grow(cfg, np.stack([brain.modules[m].segments for m in part]))
+            for b, m in enumerate(part):
+                out[m] = res.select([b])
+            done += len(part)
+            if progress is not None:
+                progress(done)
+    return out
+
+
+def _grow(args):
+    from machine.brain_state import save_brain_state
+    from machine.files import check_output_file
+    from host.evolution.progress import Progress
+
+    brain = Brain.load(args.brain)
+    check_output_file(args.output, "--output", suffixes=(".npz",), error=ConfigError)
+    bar = Progress(len(brain.modules), label="growing modules")
+    try:
+        growth = grow_brain(brain, progress=bar.update)
+    finally:
+        bar.close()
+    save_brain_state(args.output, brain, growth)
+    neurons = sum(int(g.phenotype.counts()["neurons"][0]) for g in growth)
+    ticks = max(int(g.ticks[0]) for g in growth)
+    print(f"brain {args.brain}: {_plural(len(brain.modules), 'module')} grown (at most {ticks} "
+          f"ticks), {neurons} neurons; wrote {args.output}")
+    return 0

@@ -184,3 +184,22 @@ def test_set_refuses_bad_input(work, argv, words):
     _refused(work, ["brain", "set", "brains/loop3.json", *argv, "-o", "new.json"], words)
     _refused(work, ["brain", "set", "brains/loop3.json", "--module", "hub", "--chromosome",
                     "hub2.json", "-o", "brains/loop3.json"], "must not be the brain file itself")
+
+
+def test_grow_writes_a_state_that_run_starts_from(work):
+    rc, out, err = _call(work, ["brain", "grow", "brains/loop3.json", "-o", "grown.npz"])
+    assert rc == 0 and err == "", err
+    assert "3 modules grown" in out and "wrote grown.npz" in out
+    runs = {}
+    for device in ("engine", "emulator"):
+        for state in ([], ["--state", "grown.npz"]):
+            name = f"{device}{'-state' if state else ''}"
+            rc, _, err = _call(work, ["brain", "run", "brains/loop3.json", "--steps", "12", "--device",
+                                      device, "--inputs", "brains/loop3.inputs.json", *state,
+                                      "--out", name])
+            assert rc == 0, err
+            runs[name] = (work / name / "trains.json").read_bytes()
+    assert len(set(runs.values())) == 1
+    _refused(work, ["brain", "grow", "brains/loop3.json", "-o", "grown.json"], "must be a .npz file")
+    _refused(work, ["brain", "run", "brains/loop3.json", "--steps", "3", "--state", "brains/loop3.json",
+                    "--out", "x"], "is corrupt or truncated")
