@@ -1,5 +1,5 @@
 """Property-based bad input: every input format (chromosome JSON and .npz, world, evolution
-configuration, checkpoint, statistics, vectors) corrupted in many ways, and the command-line
+configuration, checkpoint, statistics, vectors, brain) corrupted in many ways, and the command-line
 options given impossible values.  For each, the command must answer with exit status 2 and
 exactly one stderr line that names the file or the option, with no traceback, and leave
 every file that was there before byte for byte as it was (and create none).
@@ -25,7 +25,7 @@ from host.evolution.ga import GAParams
 from host.robot.episode import EpisodeParams
 from host.robot.interface import BrainInterface, InterfaceParams
 from host.robot.world import load_world
-from repo_paths import VECTORS
+from repo_paths import BRAINS, VECTORS
 from snapshots import snapshot
 
 #: examples per property (``CBM_BAD_INPUT_EXAMPLES=2000`` for a long hunt)
@@ -49,6 +49,7 @@ def pristine(tmp_path_factory):
                              "square", 2, 7)
     run_evolution(root / "run", config, workers=1, progress=False, stop_after=1)
     shutil.copytree(os.path.join(VECTORS, VECTOR_CASE), root / "vec" / VECTOR_CASE)
+    shutil.copytree(BRAINS, root / "brains")
     (root / "vec" / "index.json").write_text(json.dumps(
         {"format": "cbm-vectors", "version": 1, "cases": [VECTOR_CASE]}, indent=1) + "\n")
     # the pristine inputs are good: each command works on them
@@ -474,6 +475,52 @@ def test_corrupt_vectors(pristine, data, target):
         names = [target] + (["nothing-here", "../vec", "vec/"] if target == "index.json" else []) + \
             (["nothing.hex", "x.hex", "words_file"] if target == "case.json" else [])
         _refused(w, ["vectors", "--replay", "emulator", "--out", "vec"], *names)
+
+
+# brain -------------------------------------------------------------------------------------
+
+def brain_fields(doc):
+    names = [m["name"] for m in doc["modules"]]
+    not_a_module = st.one_of(st.text("abxyz", min_size=1, max_size=6).filter(lambda t: t not in names),
+                             ANY.filter(lambda v: not isinstance(v, str)))
+    return {
+        ("format",): st.one_of(_not("cbm-brain"), DELETE),
+        ("version",): st.one_of(_not(1), st.just(1.0), st.just(True), st.just(2), DELETE),
+        ("steps",): st.one_of(st.integers(max_value=0), st.integers(65537, 10**9), NOT_INT, DELETE),
+        ("modules",): st.one_of(st.just([]), ANY_SCALAR, DELETE),
+        ("modules", 0, "name"): st.one_of(st.sampled_from(names[1:] + ["", "9x", "a b", "x" * 65]),
+                                          ANY.filter(lambda v: not isinstance(v, str)), DELETE),
+        ("modules", 0, "size"): st.one_of(st.sampled_from([[0, 4, 4], [-1, 4, 4], [4.5, 4, 4],
+                                                           [4, 4], [True, 4, 4]]), DELETE),
+        ("modules", 0, "chromosome"): st.one_of(st.just("nowhere.json"), st.just({"segments": [1, 2]}),
+                                                ANY_SCALAR.filter(lambda v: not isinstance(v, str)), DELETE),
+        ("connections", 0, "to", "module"): not_a_module,
+        ("connections", 0, "from", "module"): not_a_module,
+        ("connections", 0, "from", "channel"): st.one_of(
+            st.text("abxyz", min_size=1, max_size=6).filter(lambda t: t != "out"), ANY_SCALAR, DELETE),
+        ("connections", 0, "to", "input"): st.one_of(st.integers(2, 10**6), st.integers(max_value=-1),
+                                                     st.just([9, 9, 9]), st.just(1.5), DELETE),
+        ("connections", 0, "mode"): st.one_of(st.text("xyz", min_size=1, max_size=5), ANY.filter(
+            lambda v: v not in ("spike", "clamp"))),
+        ("outputs", 0, "from", "module"): not_a_module,
+        ("inputs", 0, "to"): st.one_of(st.just([]), ANY_SCALAR, DELETE),
+    }
+
+
+@SETTINGS
+@given(data=st.data())
+def test_corrupt_brain(pristine, data):
+    path = pristine / "brains" / "loop3.json"
+    doc = json.loads(path.read_text())
+    valid = path.read_bytes()
+    bad = data.draw(st.one_of(byte_damage(valid, b"}"), field_damage(doc, brain_fields(doc)).map(str.encode),
+                              ANY.filter(lambda v: not isinstance(v, dict)).map(lambda v: json.dumps(v).encode())))
+    with _workspace(pristine) as w:
+        with open(os.path.join(w, "brains", "loop3.json"), "wb") as f:
+            f.write(bad)
+        for argv in (["brain", "check", "brains/loop3.json"],
+                     ["brain", "run", "brains/loop3.json", "--steps", "2", "--out", "out"]):
+            _refused(w, argv, "loop3.json")
 
 
 # command-line options ----------------------------------------------------------------------
