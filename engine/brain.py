@@ -6,26 +6,14 @@ are equal form a group; each group is one ``engine.grow`` and one ``engine.Signa
 for every connection at once from the flat vector of the previous step's channel values.
 """
 
-import json
-
 import numpy as np
 
-from machine.brain import Brain, BrainTrace, DriveMode
+from machine.brain import Brain, BrainTrace, DriveMode, config_groups
 
 from .growth import grow
 from .signaling import SignalState
 
 __all__ = ["BrainState", "run_brain", "config_groups"]
-
-
-def config_groups(brain: Brain):
-    """The brain's modules grouped by equal configuration: ``[(config, [module index])]``,
-    in order of each group's first module."""
-    groups = {}
-    for m, mod in enumerate(brain.modules):
-        key = json.dumps(mod.config.to_dict(), sort_keys=True)
-        groups.setdefault(key, (mod.config, []))[1].append(m)
-    return list(groups.values())
 
 
 class _Group:

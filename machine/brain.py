@@ -37,7 +37,7 @@ from .errors import CbmError, ChromosomeError, ConfigError, FileFormatError, Inp
 from .files import json_bytes, read_json, write_atomic
 from .presets import PRESETS
 
-__all__ = ["Brain", "BrainModule", "Connection", "ExternalInput", "ExternalOutput", "DriveMode",
+__all__ = ["Brain", "BrainModule", "config_groups", "Connection", "ExternalInput", "ExternalOutput", "DriveMode",
            "BrainTrace", "FORMAT", "FORMAT_VERSION", "INPUTS_FORMAT", "INPUTS_FORMAT_VERSION",
            "MAX_STEPS", "BRAIN_JSON_BYTES", "INPUTS_JSON_BYTES"]
 
@@ -390,6 +390,16 @@ class Brain:
     def __repr__(self):
         return (f"Brain({len(self.modules)} modules, {len(self.connections)} connections, "
                 f"{len(self.inputs)} inputs, {len(self.outputs)} outputs, steps={self.steps})")
+
+
+def config_groups(brain: Brain):
+    """The brain's modules grouped by equal configuration: ``[(config, [module index])]``,
+    in order of each group's first module (one engine batch, one gateware machine each)."""
+    groups = {}
+    for m, mod in enumerate(brain.modules):
+        key = json.dumps(mod.config.to_dict(), sort_keys=True)
+        groups.setdefault(key, (mod.config, []))[1].append(m)
+    return list(groups.values())
 
 
 def _check_header(d, fmt, version, what):
