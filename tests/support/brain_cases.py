@@ -9,11 +9,11 @@ from machine.chromosome import NS_BIT, seed_lattice_mask
 PRESETS = ("cho-song", "codi-1bit")
 
 
-def _config_spec(rng, k):
-    """One module configuration as a brain file gives it: a small box, both presets, input
+def _config_spec(rng, k, max_size=5):
+    """One module configuration as a brain file gives it: a small box (sides 2..max_size), both presets, input
     cells on the seed lattice (so a seeded neuron can sit there), a few named channels."""
     preset = PRESETS[int(rng.integers(2))]
-    size = [int(v) for v in rng.integers(2, 6, 3)]
+    size = [int(v) for v in rng.integers(2, max_size + 1, 3)]
     cfg = MachineConfig(size, preset)
     N = cfg.n_cells
     lattice = np.flatnonzero(seed_lattice_mask(cfg))
@@ -42,10 +42,11 @@ def _chromosome(spec, rng):
     return [int(v) for v in seg]
 
 
-def random_brain_dict(seed, max_modules=5):
-    """A random valid brain as its file's mapping (inline chromosomes)."""
+def random_brain_dict(seed, max_modules=5, max_size=5):
+    """A random valid brain as its file's mapping (inline chromosomes): 2..max_modules
+    modules of boxes with sides 2..max_size."""
     rng = np.random.default_rng(seed)
-    specs = [_config_spec(rng, k) for k in range(int(rng.integers(1, 4)))]
+    specs = [_config_spec(rng, k, max_size) for k in range(int(rng.integers(1, 4)))]
     n = int(rng.integers(2, max_modules + 1))
     mods = []
     for m in range(n):
