@@ -2,11 +2,13 @@
 
 ``cbm brain check FILE [--grow]`` validates the brain (and every chromosome file it names)
 and prints a summary; ``--grow`` also grows every module and counts its cells.
-``cbm brain run FILE --steps N [--device engine|emulator] [--inputs FILE] [--channels]
---out DIR`` runs N brain steps and writes ``DIR/trains.json`` (every external output's
-value per brain step; with ``--channels`` every module channel's too) and
-``DIR/trains.png``.  Both devices give the same bytes; everything is checked before DIR is
-created (docs/brain.md).
+``cbm brain run FILE --steps N [--device engine|emulator|sim|verilator|serial:PORT,...]
+[--inputs FILE] [--channels] --out DIR`` runs N brain steps and writes ``DIR/trains.json``
+(every external output's value per brain step; with ``--channels`` every module channel's
+too) and ``DIR/trains.png``.  On the gateware devices the brain is paged through one machine
+per configuration (``host.device.brain``) and the run prints the machine cycles per brain
+step.  Every device gives the same bytes; everything is checked (and the gateware devices
+opened, the modules grown) before DIR is created (docs/brain.md).
 """
 
 import json
@@ -18,13 +20,16 @@ from machine.errors import CbmError, ConfigError
 from machine.files import check_output_folder, write_atomic
 
 __all__ = ["configure", "main", "summary", "trains_document", "trains_text", "TRAINS_FORMAT",
-           "TRAINS_FILE", "FIGURE_FILE", "DEVICES", "MAX_BRAIN_STEPS"]
+           "TRAINS_FILE", "FIGURE_FILE", "DEVICES", "MAX_BRAIN_STEPS", "cycle_lines"]
 
 TRAINS_FORMAT = "cbm-brain-trains"
 TRAINS_FILE = "trains.json"
 FIGURE_FILE = "trains.png"
-#: where a brain runs (the gateware's run modes come later)
+#: where a brain runs as a whole (the models' run modes); any other device of
+#: ``host.device`` (sim, verilator, serial:PORT,...) pages it through the gateware
 DEVICES = ("engine", "emulator")
+#: the gateware devices whose STATUS cycle counters count the run's commands alone
+COUNTED = ("sim", "verilator")
 MAX_BRAIN_STEPS = 10_000_000
 
 
@@ -42,8 +47,10 @@ def configure(p):
     r.add_argument("brain", metavar="FILE", help="the cbm-brain file")
     r.add_argument("--steps", type=int, required=True, help="brain steps to run")
     r.add_argument("--device", default="engine",
-                   help="engine (the compiled model, default) or emulator (the numpy golden "
-                        "model); the same bits")
+                   help="engine (the compiled model, default), emulator (the numpy golden "
+                        "model), or a gateware device the brain is paged through, one machine "
+                        "per configuration: sim, verilator, serial:PORT[,PORT...][@BAUD] (one "
+                        "board per configuration); the same bits")
     r.add_argument("--inputs", metavar="FILE", default=None,
                    help="the external inputs' drives per brain step, a cbm-brain-inputs file "
                         "(default: every input 0)")
@@ -122,18 +129,38 @@ def _check(args):
 # --- run ---------------------------------------------------------------------------------------
 
 def _device(text):
+    """``text`` if it names a model, else the ``DeviceSpec`` of a gateware device."""
     if text in DEVICES:
         return text
     from host.device import DeviceSpec
-    try:
-        DeviceSpec.parse(text, None)
-        known = True
-    except CbmError:
-        known = False
-    if known:
-        raise ConfigError(f"--device {text}: a brain runs on engine or emulator only (the "
-                          f"gateware's brain run modes are not done yet)")
-    raise ConfigError(f"--device must be engine or emulator, not {text!r}")
+    spec = DeviceSpec.parse(text, None)
+    if spec.kind.value in DEVICES:
+        return spec.kind.value
+    return spec
+
+
+def _box(config):
+    return "x".join(map(str, config.size)) + " " + config.preset.name
+
+
+def cycle_lines(state, n_steps, before=None, after=None):
+    """What a paged run prints about its machine cycles: the timing model's count per brain
+    step (each machine's, and their sum), and, given the machines' STATUS counters
+    ``before`` and ``after`` the run, the cycles they counted."""
+    from host.device.brain import command_period
+    per = ", ".join(f"{_box(state.brain.modules[mac.members[0]].config)} "
+                    f"{len(mac.members)} module{'s' if len(mac.members) != 1 else ''} {mac.cycles}"
+                    for mac in state.machines)
+    lines = [f"gateware (paged, {len(state.machines)} machine{'s' if len(state.machines) != 1 else ''}): "
+             f"{state.cycles_per_step} machine cycles per brain step by the timing model ({per}); "
+             f"growth {state.growth_cycles} cycles"]
+    if before is not None:
+        counted = sum(a - b - command_period(mac.device.timing, "status")
+                      for a, b, mac in zip(after, before, state.machines))
+        verdict = "as predicted" if counted == n_steps * state.cycles_per_step else "NOT as predicted"
+        lines.append(f"gateware counted {counted} cycles in {n_steps} brain steps "
+                     f"({n_steps} x {state.cycles_per_step}: {verdict})")
+    return lines
 
 
 def trains_document(brain: Brain, trace, n_steps):
@@ -170,17 +197,28 @@ def _run(args):
     check_output_folder(args.out, "--out")
     brain = Brain.load(args.brain)
     inputs = brain.load_inputs(args.inputs, n_steps) if args.inputs else brain.check_inputs(None, n_steps)
+    paged = None
     if device == "engine":
         from engine.brain import run_brain
-    else:
+    elif device == "emulator":
         from emulator.brain import run_brain
+    else:                       # opened and grown before --out is created
+        from host.device.brain import BrainState, run_brain
+        paged = BrainState(brain, device)
     from host.evolution.progress import Progress
-    bar = Progress(n_steps, label=f"brain {device}")
+    name = device if paged is None else device.name
+    bar = Progress(n_steps, label=f"brain {name}")
     try:
+        kw = {} if paged is None else {"state": paged}
+        before = paged.counters() if paged is not None and device.kind.value in COUNTED else None
         trace = run_brain(brain, inputs, n_steps, channels=args.channels,
-                          progress=lambda done: bar.update(done) if done % 16 == 0 or done == n_steps else None)
+                          progress=lambda done: bar.update(done) if done % 16 == 0 or done == n_steps else None,
+                          **kw)
+        after = paged.counters() if before is not None else None
     finally:
         bar.close()
+        if paged is not None:
+            paged.close()
     from host.plots.brain import plot_brain_trains
     os.makedirs(args.out, exist_ok=True)
     trains = os.path.join(args.out, TRAINS_FILE)
@@ -191,7 +229,10 @@ def _run(args):
                             f"({brain.steps} signaling steps each; red: the 1-bit train)")
     active = ", ".join(f"{n} {int((trace.outputs[:, k] > 0).sum())}/{n_steps}"
                        for k, n in enumerate(brain.output_names)) or "no external outputs"
-    print(f"brain {args.brain}, device {device}: {n_steps} brain steps of {brain.steps} signaling "
+    print(f"brain {args.brain}, device {name}: {n_steps} brain steps of {brain.steps} signaling "
           f"steps; active steps: {active}")
+    if paged is not None:
+        for line in cycle_lines(paged, n_steps, before, after):
+            print(line)
     print(f"wrote {trains}, {figure}")
     return 0

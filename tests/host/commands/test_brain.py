@@ -1,6 +1,6 @@
 """``cbm brain check`` and ``cbm brain run`` on the example brain: the summary, the trains
-file (identical bytes from the engine and the golden model, and equal to the run mode's
-values), the figure, and bad input (one stderr line, status 2, nothing written)."""
+file (identical bytes from the engine, the golden model and the paged gateware, and equal
+to the run mode's values), the figure, and bad input (one stderr line, status 2, nothing written)."""
 
 import contextlib
 import io
@@ -77,12 +77,31 @@ def test_run_writes_the_same_trains_on_both_devices(work):
     assert "channels" not in doc and len(doc["outputs"]["motor"]) == 5
 
 
+def test_run_on_verilator_pages_the_brain_and_writes_the_same_bytes(work):
+    """The paged run mode (``host.device.brain``) behind ``--device verilator``: the same
+    trains file as the engine's, and the machine cycles per brain step printed, as the
+    machines' STATUS counters counted them."""
+    runs = {}
+    for device in ("engine", "verilator"):
+        rc, out, err = _call(work, ["brain", "run", "brains/loop3.json", "--steps", "6", "--device",
+                                    device, "--inputs", "brains/loop3.inputs.json", "--channels",
+                                    "--out", f"out-{device}"])
+        assert rc == 0, err
+        runs[device] = (work / f"out-{device}" / "trains.json").read_bytes()
+    assert runs["verilator"] == runs["engine"]
+    assert ("gateware (paged, 2 machines): 2229 machine cycles per brain step by the timing model "
+            "(4x4x4 cho-song 2 modules 718, 6x6x6 codi-1bit 1 module 1511)") in out
+    assert "gateware counted 13374 cycles in 6 brain steps (6 x 2229: as predicted)" in out
+
+
 @pytest.mark.parametrize("argv, words", [
     (["--steps", "0"], "--steps must be an integer in 1..10000000"),
     (["--steps", "-3"], "--steps must be an integer"),
     (["--steps", "x"], "--steps"),
-    (["--steps", "4", "--device", "sim"], "--device sim: a brain runs on engine or emulator only"),
-    (["--steps", "4", "--device", "gpu"], "--device must be engine or emulator, not 'gpu'"),
+    (["--steps", "4", "--device", "serial:/dev/nowhere"],
+     "--device serial:/dev/nowhere: the brain pages through one board per configuration, 2 here, "
+     "so name 2 ports, not 1"),
+    (["--steps", "4", "--device", "gpu"], "unknown device 'gpu'; devices: engine, emulator, sim, verilator"),
     (["--steps", "4", "--inputs", "nowhere.json"], "nowhere.json does not exist"),
     (["--steps", "60", "--inputs", "brains/loop3.inputs.json"], "gives 48 drives, fewer than the 60"),
     (["--steps", "4", "--inputs", "brains/loop3.json"], "not a brain inputs file"),
