@@ -125,6 +125,20 @@ MUTANTS = [Mutant(*m) for m in [
     ("decoder-short-header", "machine/serial_format.py", "if len(self._buf) < 4:",
      "if len(self._buf) < 3:", "host frame decoder: the length byte read before it arrived",
      ("tests/host/device/test_serial.py",)),
+    # brain paged mode (issue 21)
+    ("brain-drives-this-step", "host/device/brain.py", "        new = np.zeros_like(source)\n",
+     "        new = source\n",
+     "paged brain: a module's drives taken from this brain step's values of the modules paged "
+     "before it, not the previous step's", ("tests/host/device/test_brain.py",)),
+    ("brain-drives-wrong-module", "host/device/brain.py",
+     "v = int(source[brain.channel_offsets[c.source] + c.channel])",
+     "v = int(source[brain.channel_offsets[m] + c.channel])",
+     "paged brain: a connection's value read from the receiving module's channel, not its source's",
+     ("tests/host/device/test_brain.py",)),
+    ("brain-genotype-not-paged", "host/device/brain.py",
+     "    return bool(config.preset.sign_mask) and n_modules > 1\n", "    return False\n",
+     "paged brain: codi-1bit modules sharing a machine signal with another module's sign masks",
+     ("tests/host/device/test_brain.py",)),
 ]]
 
 

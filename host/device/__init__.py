@@ -17,7 +17,8 @@ simulator, or the generated Verilog under Verilator (see ``host.device.base``).
 - ``protocol``: the host-side encoder of the wire format (``machine.protocol``);
 - ``protocol_device``: a device of hardware machines reached through transports;
 - ``sim_driver``: driving a ``hdl.machine.Machine`` in Amaranth's simulator;
-- ``vector_check``: the golden vectors replayed on any device.
+- ``vector_check``: the golden vectors replayed on any device;
+- ``brain``: a brain paged through the gateware, one machine per configuration.
 """
 
 from .base import Device, DeviceError, DeviceModules, DeviceStatus

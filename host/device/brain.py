@@ -91,6 +91,7 @@ class _Machine:
         self.genotype = pages_genotype(device.config, len(self.members))
         self.cycles = machine_cycles(device.design, len(self.members), steps)
         self.loaded = None                    # whose chromosome the genotype memory holds
+        self.growth_cycles = 0                # its modules' growth (``growth_cycles``)
 
 
 class BrainState:
@@ -100,7 +101,8 @@ class BrainState:
 
     ``growth``: each module's ``GrowthResult`` as its machine grew it; ``cycles``: the
     timing model's machine cycles per brain step, each machine's (``machine_cycles``);
-    ``cycles_per_step``: their sum (the machines one after another, as one host runs them).
+    ``cycles_per_step``: their sum (the machines one after another, as one host runs them);
+    ``growth_cycles``: the growth's, once.
     """
 
     def __init__(self, brain: Brain, device="verilator", lanes=None, **options):
@@ -111,7 +113,6 @@ class BrainState:
         self.machines = []
         self.growth = [None] * len(brain.modules)
         self._words = [None] * len(brain.modules)
-        self.growth_cycles = 0
         try:
             for s, (config, members) in zip(_specs(spec, len(groups)), groups):
                 design = s.design(config)
@@ -141,7 +142,12 @@ class BrainState:
         self._words[m] = words[0].copy()
         self.growth[m] = GrowthResult(Phenotype.from_words(words, mod.config.preset.acc_bits),
                                       ticks, stable)
-        self.growth_cycles += growth_cycles(dev.design, ticks[0])
+        mac.growth_cycles += growth_cycles(dev.design, ticks[0])
+
+    @property
+    def growth_cycles(self):
+        """The timing model's cycles of growing every module, on all machines."""
+        return sum(mac.growth_cycles for mac in self.machines)
 
     @property
     def cycles(self):

@@ -70,6 +70,8 @@ def _check_random(seed, device, n_steps):
     st, tg = _same_run(brain, inputs[:n_steps], n_steps, device)
     with st:
         if device in ("sim", "verilator"):
+            # a fresh machine's counter starts at 0: growth, then the brain steps
+            assert st.counters() == [mac.growth_cycles + n_steps * mac.cycles for mac in st.machines]
             assert _counted(st, inputs[n_steps]) == list(st.cycles)
     assert any((ch != 0).any() for ch in tg.channels)
 
@@ -108,6 +110,8 @@ def test_the_example_brain_paged_on_verilator():
         # has its own; docs/brain.md gives these figures
         assert [len(mac.members) for mac in st.machines] == [2, 1]
         assert st.cycles == (718, 1511) and st.cycles_per_step == 2229
+        assert st.growth_cycles == 7288
+        assert st.counters() == [mac.growth_cycles + 6 * mac.cycles for mac in st.machines]
         assert _counted(st, inputs[6]) == [718, 1511]
 
 
