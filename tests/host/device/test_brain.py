@@ -134,3 +134,19 @@ def test_serial_names_one_board_per_configuration():
     brain = Brain.load(BRAINS / "loop3.json")
     with pytest.raises(ConfigError, match="one board per configuration, 2 here, so name 2 ports, not 3"):
         paged.BrainState(brain, "serial:a,b,c")
+
+
+@pytest.mark.slow
+def test_a_tiny_brain_paged_over_the_serial_line():
+    """``serial:PORT``: one board per configuration, here the Verilated serial top behind
+    a loopback port (``host.device.verilator_serial``); every command still checked
+    against the timing model through the STATUS the link reads after it."""
+    from host.device.verilator_serial import VerilatedSerial
+    from machine import Design
+    brain = _brain(SIM_SEED)
+    (config, _), = config_groups(brain)
+    with VerilatedSerial(Design.of(config), divisor=8) as bridge:
+        st, _ = _same_run(brain, random_inputs(brain, 3, np.random.default_rng(SIM_SEED)), 3,
+                          "serial:" + bridge.url)
+        st.close()
+        assert bridge.bad_frames == 0
