@@ -156,6 +156,20 @@ MUTANTS = [Mutant(*m) for m in [
     ("axon-copies-minus-2", "hdl/cell.py", "        sig_axon = Mux(sig_axon == -2, -1, sig_axon)\n",
      "", "an axon copies a written sig -2 instead of clamping it to -1 (the bug the ring test found)",
      ("tests/host/toolchain/test_prove.py",)),
+    # brain paged mode (issue 21)
+    ("brain-drives-this-step", "host/device/brain.py", "        new = np.zeros_like(source)\n",
+     "        new = source\n",
+     "paged brain: a module's drives taken from this brain step's values of the modules paged "
+     "before it, not the previous step's", ("tests/host/device/test_brain.py",)),
+    ("brain-drives-wrong-module", "host/device/brain.py",
+     "v = int(source[brain.channel_offsets[c.source] + c.channel])",
+     "v = int(source[brain.channel_offsets[m] + c.channel])",
+     "paged brain: a connection's value read from the receiving module's channel, not its source's",
+     ("tests/host/device/test_brain.py",)),
+    ("brain-genotype-not-paged", "host/device/brain.py",
+     "    return bool(config.preset.sign_mask) and n_modules > 1\n", "    return False\n",
+     "paged brain: codi-1bit modules sharing a machine signal with another module's sign masks",
+     ("tests/host/device/test_brain.py",)),
 ]]
 
 
