@@ -28,7 +28,7 @@ in each of them is a proof for every box of that size.
 
 from amaranth import *
 from amaranth.asserts import AnyConst
-from amaranth.lib import data, wiring
+from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from machine.config import NeuronActivity

@@ -20,7 +20,7 @@ import os
 
 from machine.brain import Brain, DriveMode
 from machine.checks import check_int
-from machine.errors import CbmError, ConfigError
+from machine.errors import ConfigError
 from machine.files import check_output_folder, write_atomic
 
 __all__ = ["configure", "main", "summary", "trains_document", "trains_text", "TRAINS_FORMAT",

@@ -201,7 +201,6 @@ def test_the_channel_bound_holds_the_golden_models_first_step_after_a_written_si
     -2 (but never twice it), and stays within it once the rule has clipped every sig."""
     from emulator import SignalState, grow
     from machine.protocol import activity_max
-    from machine.chromosome import random_chromosomes
     from machine.phenotype import NEURON
     cfg = MachineConfig("8x8x8", preset, neuron_activity="input")
     a, rng = activity_max(cfg), np.random.default_rng(5)

@@ -129,7 +129,7 @@ def test_a_bad_brain_is_refused_by_both_actions(work, change, words):
     for argv in (["brain", "check", "brains/loop3.json"],
                  ["brain", "run", "brains/loop3.json", "--steps", "3", "--out", "new"]):
         msg = _refused(work, argv, words)
-        assert msg.startswith(f"cbm brain: error: brains/loop3.json: "), msg
+        assert msg.startswith("cbm brain: error: brains/loop3.json: "), msg
 
 
 def test_a_missing_action_or_file(work):

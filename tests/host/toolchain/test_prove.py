@@ -12,8 +12,6 @@ import json
 import pytest
 from amaranth.lib.data import StructLayout
 
-from machine.config import NeuronActivity
-from machine.errors import ConfigError
 from host.commands.cli import main as cbm
 from host.toolchain import prove
 
