@@ -23,7 +23,8 @@ import numpy as np
 from machine import Chromosome
 from machine.chromosome import validate_segments
 from machine.errors import ChromosomeError, ConfigError
-from host.device import DeviceSpec, get_backend, probe_device
+from host.device import DeviceKind, DeviceSpec, get_backend, probe_device
+from host.robot.brain_controller import BrainBackend, BrainSite
 from host.robot.episode import EpisodeParams, evaluate_trials
 from host.robot.interface import InterfaceParams
 from machine.presets import EARLIER_SEED_PROBABILITY, get_preset
@@ -33,7 +34,8 @@ from .champion import (VALIDATION_TRIAL, VALIDATION_TRIALS, Champion, candidates
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
-from .runfolder import MAX_GENERATIONS, RunFolder, RunFolderError, config_digest
+from .runfolder import (CONFIG_FILE_BYTES, MAX_GENERATIONS, RunFolder, RunFolderError,
+                        config_digest, config_text)
 from host.robot.world import DEFAULT_WORLD, World, load_world, world_names
 from machine.checks import check_int, check_number
 from machine.params import Params, checker, integer, nested, param
@@ -61,6 +63,14 @@ def _world(v, name, obj):
     return load_world(v)
 
 
+def _brain(v, name, obj):
+    if v is None or isinstance(v, BrainSite):
+        return v
+    if isinstance(v, dict):
+        return BrainSite.from_dict(v, name)
+    raise ConfigError(f"{name} must be a brain site (module, digest, brain)")
+
+
 @dataclass(frozen=True)
 class EvolutionConfig(Params):
     """Everything that determines a run's results (workers and back ends do not)."""
@@ -74,12 +84,20 @@ class EvolutionConfig(Params):
                          f"file", _world, default_text=DEFAULT_WORLD)
     generations: int = param(30, "generations to run", integer(1, MAX_GENERATIONS))
     seed: int = param(0, "run seed", _seed)
+    #: evolution in place (``host.robot.brain_controller``): the brain and its module whose
+    #: chromosome evolves, the other modules fixed; None: the robot's one module on its own
+    brain: BrainSite = param(None, "the brain a module is evolved in", _brain, option=False)
 
     def _check(self):
         check_trials(self.world, self.episode.trials)     # the start jitter must keep off the walls
+        if self.brain is not None:
+            self.brain.check(self.episode.interface)
         if self.ga.seed_probability is None:              # recorded as a number, not "the preset's"
             preset = get_preset(self.episode.interface.preset)
             object.__setattr__(self, "ga", replace(self.ga, seed_probability=preset.seed_probability))
+
+    def _omitted(self):
+        return ("brain",) if self.brain is None else ()
 
     def to_dict(self):
         return {"format": CONFIG_FORMAT, "version": CONFIG_VERSION, **super().to_dict()}
@@ -100,9 +118,10 @@ class EvolutionConfig(Params):
             if "seed_probability" not in d["ga"] and preset in EARLIER_SEED_PROBABILITY:
                 d = {**d, "ga": {**d["ga"], "seed_probability": EARLIER_SEED_PROBABILITY[preset]}}
         world = World.from_dict(d["world"], f"{source} world")
+        brain = BrainSite.from_dict(d["brain"], f"{source} brain") if "brain" in d else None
         try:
             return cls(EpisodeParams.from_dict(d["episode"]), GAParams.from_dict(d["ga"]),
-                       world, d["generations"], d["seed"])
+                       world, d["generations"], d["seed"], brain)
         except ConfigError as e:
             raise ConfigError(f"{source}: {e}") from None
         except (TypeError, ValueError) as e:       # a value of the wrong kind deep inside
@@ -119,15 +138,36 @@ def robot_seed(seed, generation, index):
     return np.random.SeedSequence([int(seed), int(generation), int(index)])
 
 
+def robot_backend(device, brain, params: EpisodeParams):
+    """The robot loop's back end: the device's, or for evolution in place (``brain`` a
+    ``BrainSite``) the brain's on the compiled engine."""
+    if brain is None:
+        return get_backend(device)
+    return BrainBackend(brain, params.interface)
+
+
+def check_brain_device(brain, device):
+    """Evolution in place runs on the compiled engine (``brain_controller``): refuse another
+    device in one line."""
+    device = DeviceSpec.parse(device)
+    if brain is not None and device.kind is not DeviceKind.ENGINE:
+        raise ConfigError(f"a module evolved in a brain runs on the engine device, not --device "
+                          f"{device.name}")
+    return device
+
+
 def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices,
-                   device=DeviceSpec(), trials=None, first_trial=0):
+                   device=DeviceSpec(), trials=None, first_trial=0, brain_dict=None):
     """Evaluate some individuals of a generation (runs in a worker process or on Dask):
     each one's fitness is the mean over its trials, ``episode.trials`` of them from trial 0
-    unless ``trials`` / ``first_trial`` say otherwise; ``device`` is a ``DeviceSpec``."""
+    unless ``trials`` / ``first_trial`` say otherwise; ``device`` is a ``DeviceSpec``;
+    ``brain_dict`` the JSON form of the ``BrainSite`` of a run in place (None: none)."""
     world = World.from_dict(world_dict, "world")
     params = EpisodeParams.from_dict(episode_dict)
+    brain = None if brain_dict is None else BrainSite.from_dict(brain_dict)
     res = evaluate_trials(np.asarray(segments), world, params, seed, generation, indices,
-                          backend=get_backend(device), trials=trials, first_trial=first_trial)
+                          backend=robot_backend(device, brain, params), trials=trials,
+                          first_trial=first_trial)
     return {"fitness": res.fitness, "lap": res.lap, "lap_rate": res.lap_rate,
             "crash_rate": res.crash_rate, "samples": res.samples, "growth_ticks": res.growth_ticks,
             "neurons": res.neurons}
@@ -154,7 +194,8 @@ def sensing_check(config, segments, generation, index, device=DeviceSpec(),
     out = []
     for blind in (False, True):
         r = evaluate_trials(np.asarray(segments)[None], config.world, config.episode, config.seed,
-                            generation, [index], backend=get_backend(device), trials=trials,
+                            generation, [index],
+                            backend=robot_backend(device, config.brain, config.episode), trials=trials,
                             first_trial=FRESH_TRIAL, blind=blind)
         out.append(float(r.lap_rate[0]))
     return tuple(out)
@@ -244,8 +285,9 @@ def evaluate_population(config: EvolutionConfig, population, generation, evaluat
     n_chunks = min(P, max(1, evaluator.n_workers))
     bounds = np.linspace(0, P, n_chunks + 1).round().astype(int)
     world_d, episode_d = config.world.to_dict(), config.episode.to_dict()
+    brain_d = None if config.brain is None else config.brain.to_dict()
     jobs = [(population[a:b], world_d, episode_d, config.seed, generation, indices[a:b], device,
-             trials, first_trial)
+             trials, first_trial, brain_d)
             for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
     out = {}
     done = 0
@@ -301,7 +343,7 @@ def run_evolution(folder, config: EvolutionConfig = None, resume=False, workers=
         rf.written = written
     config, doc = _configuration(rf, config, resume)
     digest = config_digest(doc)              # on resume: of config.json as written (any version)
-    device = DeviceSpec.parse(device)
+    device = check_brain_device(config.brain, device)
     design = device.design(config.machine_config)    # refuses lanes the box cannot take
     generation, population = _starting_point(rf, config, digest, resume)
     if not dask:                             # (on Dask the devices are the workers')
@@ -336,7 +378,12 @@ def _configuration(rf, config, resume):
         return EvolutionConfig.from_dict(doc, rf.file("config.json")), doc
     if config is None:
         raise ConfigError("run_evolution needs a configuration or resume=True")
-    return config, config.to_dict()
+    doc = config.to_dict()
+    n = len(config_text(doc))
+    if n > CONFIG_FILE_BYTES:                # (only a brain this large: then too large to record)
+        raise ConfigError(f"the run's configuration takes {n} bytes, more than a run folder's "
+                          f"config.json may ({CONFIG_FILE_BYTES}): the brain is too large to record")
+    return config, doc
 
 
 def _starting_point(rf, config, digest, resume):
@@ -469,5 +516,5 @@ def finish(rf: RunFolder, config: EvolutionConfig, device=DeviceSpec()):
     chrom.save(rf.file("best.json"), info=info)
     rf.note_written("best.json")
     replay(chrom.segments, config.world, config.seed, config.episode, rf.path,
-           backend=get_backend(device), generation=g, index=k)
+           backend=robot_backend(device, config.brain, config.episode), generation=g, index=k)
     rf.note_written(*FILES)

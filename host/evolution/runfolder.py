@@ -28,10 +28,12 @@ from machine.errors import CbmError, FileFormatError
 from machine.files import (JSON_HEADER_BYTES, check_output_folder, json_bytes, npz_bytes, read_bytes,
                            read_json, read_jsonl, read_npz, remove_stale_temporaries, write_atomic,
                            write_npz)
+from machine.brain import BRAIN_JSON_BYTES
 from host.robot.world import WORLD_FILE_BYTES
 
 __all__ = ["RunFolder", "RunFolderError", "config_digest", "GENERATION_FOLDERS", "MAX_GENERATIONS",
-           "STATS_FIELDS", "TIMING_FIELDS", "CONFIG_FILE_BYTES", "JSONL_BYTES", "checkpoint_bytes"]
+           "STATS_FIELDS", "TIMING_FIELDS", "CONFIG_FILE_BYTES", "JSONL_BYTES", "checkpoint_bytes",
+           "config_text"]
 
 CHECKPOINT_FORMAT = "cbm-evolve-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -56,9 +58,10 @@ def _row_bytes(fields):
 #: the most bytes a run's JSON-lines files take: a row for every generation of the longest run
 JSONL_BYTES = {"stats.jsonl": MAX_GENERATIONS * _row_bytes(STATS_FIELDS),
                "timing.jsonl": MAX_GENERATIONS * _row_bytes(TIMING_FIELDS)}
-#: the most bytes ``config.json`` takes: its world (a world file's worth) and the rest (the
-#: episode's, the GA's and the run's parameters)
-CONFIG_FILE_BYTES = WORLD_FILE_BYTES + JSON_HEADER_BYTES
+#: the most bytes ``config.json`` takes: its world (a world file's worth), for evolution in
+#: place its brain (a brain file's worth, every chromosome inline: a larger one is refused
+#: before the run starts) and the rest (the episode's, the GA's and the run's parameters)
+CONFIG_FILE_BYTES = WORLD_FILE_BYTES + BRAIN_JSON_BYTES + JSON_HEADER_BYTES
 
 
 def checkpoint_bytes(population_shape):
@@ -69,6 +72,11 @@ def checkpoint_bytes(population_shape):
 
 class RunFolderError(CbmError):
     """A run folder that cannot be created, resumed or read."""
+
+
+def config_text(config: dict) -> bytes:
+    """``config.json``'s bytes for a configuration's JSON form."""
+    return (json.dumps(config, indent=1, sort_keys=True) + "\n").encode()
 
 
 def config_digest(config: dict) -> str:
@@ -122,7 +130,7 @@ class RunFolder:
         except OSError as e:
             raise RunFolderError(f"cannot write to output folder {self.path}: {e.strerror}") from None
         self.remove_temporaries()
-        self._write("config.json", (json.dumps(config, indent=1, sort_keys=True) + "\n").encode())
+        self._write("config.json", config_text(config))
 
     def read_config(self) -> dict:
         path = self.file("config.json")
