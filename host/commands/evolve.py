@@ -3,10 +3,13 @@
 Defaults are the paper's settings: population 100, the better half breeding, one-point
 crossover, segment mutation, the default world; 30 generations.  ``--resume DIR``
 continues an interrupted run exactly; results do not depend on ``--workers`` or ``--dask``.
+``--brain FILE --module NAME`` evolves one module of a brain in place, the others fixed
+(docs/brain.md, "Evolution in place"); the run folder records the brain.
 """
 
 import os
 
+from machine.brain import Brain
 from machine.errors import ConfigError
 from machine.params import json_value
 from host.device import DEVICES
@@ -15,7 +18,8 @@ from host.evolution.champion import VALIDATION_TRIALS
 from host.evolution.experiment import SENSING_TRIALS, EvolutionConfig, run_evolution
 from host.evolution.runfolder import GENERATION_FOLDERS, RunFolder, RunFolderError
 from host.evolution.cluster import DEFAULT_TIMEOUT
-from host.evolution.experiment import check_dask_timeout
+from host.evolution.experiment import check_brain_device, check_dask_timeout
+from host.robot.brain_controller import BrainSite
 from host.commands.options import (add_lanes_option, add_param_options, device_from_args,
                                    param_options, params_from_options)
 
@@ -27,6 +31,12 @@ RESULT_OPTIONS = param_options(EvolutionConfig)
 def configure(p):
     add_param_options(p.add_argument_group("experiment (recorded in the run folder)"),
                       EvolutionConfig)
+    b = p.add_argument_group("evolution in place (recorded in the run folder)")
+    b.add_argument("--brain", metavar="FILE",
+                   help="evolve one module of this cbm-brain file, the others fixed; the robot "
+                        "feeds its external inputs <face>_<square> and drives its wheels from "
+                        "its outputs left and right (docs/brain.md)")
+    b.add_argument("--module", metavar="NAME", help="the module of --brain to evolve")
     r = p.add_argument_group("run")
     r.add_argument("--out", help="run folder to create (default runs/seed-S)")
     r.add_argument("--resume", metavar="DIR", help="continue the interrupted run in DIR")
@@ -48,8 +58,28 @@ def _given(args):
             if getattr(args, dest) is not None}
 
 
+def _brain_site(args):
+    """The ``BrainSite`` of ``--brain`` and ``--module`` (None without them)."""
+    if args.brain is None and args.module is None:
+        return None
+    if args.module is None:
+        raise ConfigError("--brain needs --module NAME: the module of the brain to evolve")
+    if args.brain is None:
+        raise ConfigError("--module needs --brain FILE: the brain the module is evolved in")
+    return BrainSite(Brain.load(args.brain), args.module)
+
+
 def build_config(args):
-    return params_from_options(EvolutionConfig, _given(args))
+    """The run's configuration from the options; for evolution in place the interface
+    takes what the options leave out of it from the module (``BrainSite.interface_fields``)
+    and the configuration checks the brain against it."""
+    given = _given(args)
+    site = _brain_site(args)
+    if site is not None:
+        for name, value in site.interface_fields().items():
+            given.setdefault(("episode", "interface", name), value)
+        given[("brain",)] = site
+    return params_from_options(EvolutionConfig, given)
 
 
 def _recorded(doc, path, owner):
@@ -112,10 +142,14 @@ def main(args):
     if args.resume:
         if args.out:
             raise ConfigError("give either --out (a new run) or --resume (an old one), not both")
+        if args.brain is not None or args.module is not None:
+            raise ConfigError(f"--brain and --module start a new run; {args.resume} records its "
+                              f"own brain (if any): resume it without them")
         _check_resume(args)
         folder, config = args.resume, None
     else:
         config = build_config(args)
+        check_brain_device(config.brain, device)
         folder = args.out or os.path.join("runs", f"seed-{config.seed}")
     written = []
     rows = run_evolution(folder, config, resume=bool(args.resume), workers=workers, dask=args.dask,
@@ -134,5 +168,9 @@ def main(args):
               f"{champ['champion_index']}, validation fitness {champ['champion_validation']:.3f} "
               f"over {VALIDATION_TRIALS} trials): it lapped {sighted} of {n} fresh trials sighted "
               f"and {blind} of {n} blind (a quick check: bench/studies/reproduce.py measures on more)")
+    if config is not None and config.brain is not None:
+        m = config.brain.module
+        print(f"module {m} of {args.brain} evolved in place: cbm brain set {args.brain} --module {m} "
+              f"--chromosome {os.path.join(folder, 'best.json')} -o NEW writes it into a copy")
     print(_written(folder, written))
     return 0

@@ -14,7 +14,8 @@ from machine.checks import check_int
 from machine.errors import CbmError, ChromosomeError, ConfigError
 from machine.files import check_output_folder, read_json
 from host.robot.interface import BrainInterface
-from host.device import get_backend, probe_device
+from host.device import DeviceKind, get_backend, probe_device
+from host.robot.brain_controller import BrainBackend
 from host.commands.options import add_lanes_option, device_from_args
 from host.robot.episode import EpisodeParams
 from host.plots.record import FILES, replay
@@ -44,21 +45,22 @@ def configure(p):
     add_lanes_option(p)
     p.add_argument("--params", default=None,
                    help="episode parameters JSON (interface, robot, max_samples), or an evolution "
-                        "run's config.json (its episode parameters and world); default: the "
-                        "documented defaults")
+                        "run's config.json (its episode parameters and world; for a module "
+                        "evolved in a brain, the brain too); default: the documented defaults")
 
 
 def _load_params(path):
-    """``(EpisodeParams, world dict or None)`` from a parameters file or a run's config.json."""
+    """``(EpisodeParams, world dict or None, BrainSite or None)`` from a parameters file or
+    a run's config.json (a run in place: its brain, the chromosome the evolved module's)."""
     if path is None:
-        return EpisodeParams(), None
+        return EpisodeParams(), None, None
     d = read_json(path, "parameters", limit=PARAMETERS_FILE_BYTES)
     if isinstance(d, dict) and d.get("format") == "cbm-evolution":
         from host.evolution.experiment import EvolutionConfig
         run = EvolutionConfig.from_dict(d, path)         # the whole run configuration checked
-        return run.episode, run.world.to_dict()
+        return run.episode, run.world.to_dict(), run.brain
     try:
-        return EpisodeParams.from_dict(d), None
+        return EpisodeParams.from_dict(d), None, None
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
     except (TypeError, ValueError) as e:      # a value of the wrong kind deep inside
@@ -72,7 +74,10 @@ def main(args):
         check_int(args.samples, "--samples", 1, 10_000_000)
     device = device_from_args(args)
     check_output_folder(args.out, "--out")
-    params, run_world = _load_params(args.params)
+    params, run_world, brain = _load_params(args.params)
+    if brain is not None and device.kind is not DeviceKind.ENGINE:
+        raise ConfigError(f"{args.params} evolved module {brain.module} in a brain, which runs on "
+                          f"the engine device, not --device {device.name}")
     if args.samples is not None:
         params = dataclasses.replace(params, max_samples=args.samples)
     if args.no_noise:
@@ -92,8 +97,13 @@ def main(args):
     # lanes the box cannot take are refused, and a serial port must open and hold this
     # machine, before --out is made (replay makes it once the trials have run)
     probe_device(device, device.design(cfg))
-    res = replay(segments, world, args.seed, params, args.out, backend=get_backend(device),
-                 extra={"chromosome": os.path.abspath(args.chromosome), "device": args.device})
+    extra = {"chromosome": os.path.abspath(args.chromosome), "device": args.device}
+    if brain is None:
+        backend = get_backend(device)
+    else:                      # the chromosome in the brain's evolved module, the rest fixed
+        backend = BrainBackend(brain, params.interface)
+        extra["brain"] = {"module": brain.module, "digest": brain.digest}
+    res = replay(segments, world, args.seed, params, args.out, backend=backend, extra=extra)
     T = params.trials.trials
     print(f"world {world.name}, seed {args.seed}, device {args.device}"
           f"{', no noise' if args.no_noise else ''}: {T} trial{'s' if T > 1 else ''}, "
