@@ -16,9 +16,10 @@ How the Khepera meets a ``cbm-brain`` (docs/brain.md, "Evolution in place"):
 - **A sample is one brain step** (``brain.steps`` signaling steps), so the interface's
   ``burst_steps`` is the brain's ``steps``.
 
-A one-module brain whose module has the interface's configuration, wired square by square,
-therefore gives each robot exactly the drives, bursts and motor commands of today's
-``cbm evolve``.  ``BrainSite`` is the brain and the evolved module's name, validated once
+The motors are the current brain step's values, and a module fed only by external inputs
+gets this sample's sensors in this brain step, so a one-module brain whose module has the
+interface's configuration, wired square by square (``interface_brain``), gives each robot
+exactly the drives, bursts and motor commands of the plain ``cbm evolve``.  ``BrainSite`` is the brain and the evolved module's name, validated once
 against the interface; ``BrainBackend`` is the robot loop's back end that grows and runs B
 such brains, one per robot, on the compiled engine (modules of one configuration batched:
 B robots x M modules).
@@ -66,15 +67,8 @@ def interface_brain(params: InterfaceParams, segments, name="m"):
                  steps=params.burst_steps)
 
 
-#: the interface parameters a brain run takes from its evolved module (and the brain):
-#: ``{parameter: value(site)}``; the interface must agree with each (``BrainSite.check``)
-def _module_fields(site):
-    cfg = site.config
-    return {"size": tuple(cfg.size), "preset": cfg.preset.name,
-            "neuron_activity": cfg.neuron_activity, "max_growth_ticks": cfg.max_growth_ticks,
-            "burst_steps": site.brain.steps}
-
-
+#: the option (or, for one that is not an option, the parameter) of each interface field a
+#: brain run takes from its module (``BrainSite.interface_fields``)
 _FIELD_OPTION = {"size": "--size", "preset": "--preset", "neuron_activity": "--neuron-activity",
                  "max_growth_ticks": "max_growth_ticks", "burst_steps": "--burst-steps"}
 
@@ -119,7 +113,10 @@ class BrainSite:
         """``{InterfaceParams field: value}`` a brain run takes from the evolved module: its
         size, preset, neuron_activity and max_growth_ticks, and the brain's steps as
         ``burst_steps`` (a robot sample is one brain step)."""
-        return _module_fields(self)
+        cfg = self.config
+        return {"size": tuple(cfg.size), "preset": cfg.preset.name,
+                "neuron_activity": cfg.neuron_activity, "max_growth_ticks": cfg.max_growth_ticks,
+                "burst_steps": self.brain.steps}
 
     def check(self, params: InterfaceParams):
         """Refuse (one ``ConfigError`` line) a brain the robot cannot drive through
