@@ -223,3 +223,17 @@ def test_an_edited_brain_record_is_refused_on_resume(tmp_path, capsys, one):
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "brain: the brain's digest is not the recorded one" in err[0], err
     assert _files(out) == before
+
+
+def test_a_brain_too_large_to_record_is_refused_before_anything_is_written(tmp_path, monkeypatch, one):
+    import host.evolution.experiment as experiment
+    from machine.errors import ConfigError
+    doc = json.loads((one / "config.json").read_text())
+    size = (one / "config.json").stat().st_size
+    monkeypatch.setattr(experiment, "CONFIG_FILE_BYTES", size - 1)
+    out = tmp_path / "run"
+    with pytest.raises(ConfigError, match=f"^the run's configuration takes {size} bytes, more than "
+                                          f"a run folder's config.json may \\({size - 1}\\): the "
+                                          f"brain is too large to record$"):
+        run_evolution(out, EvolutionConfig.from_dict(doc), workers=1, progress=False)
+    assert not out.exists()
