@@ -157,17 +157,18 @@ def check_brain_device(brain, device):
 
 
 def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices,
-                   device=DeviceSpec(), trials=None, first_trial=0, brain_dict=None):
+                   device=DeviceSpec(), trials=None, first_trial=0, brain_dict=None, blind=False):
     """Evaluate some individuals of a generation (runs in a worker process or on Dask):
     each one's fitness is the mean over its trials, ``episode.trials`` of them from trial 0
     unless ``trials`` / ``first_trial`` say otherwise; ``device`` is a ``DeviceSpec``;
-    ``brain_dict`` the JSON form of the ``BrainSite`` of a run in place (None: none)."""
+    ``brain_dict`` the JSON form of the ``BrainSite`` of a run in place (None: none);
+    ``blind``: every sensor forced to "far" (the sensing check)."""
     world = World.from_dict(world_dict, "world")
     params = EpisodeParams.from_dict(episode_dict)
     brain = None if brain_dict is None else BrainSite.from_dict(brain_dict)
     res = evaluate_trials(np.asarray(segments), world, params, seed, generation, indices,
                           backend=robot_backend(device, brain, params), trials=trials,
-                          first_trial=first_trial)
+                          first_trial=first_trial, blind=blind)
     return {"fitness": res.fitness, "lap": res.lap, "lap_rate": res.lap_rate,
             "crash_rate": res.crash_rate, "samples": res.samples, "growth_ticks": res.growth_ticks,
             "neurons": res.neurons}
@@ -189,16 +190,15 @@ def is_check_generation(generation, generations):
 
 
 def sensing_check(config, segments, generation, index, device=DeviceSpec(),
-                  trials=SENSING_TRIALS):
-    """``(sighted, blind)`` lap rates of one individual over ``trials`` fresh trials."""
-    out = []
-    for blind in (False, True):
-        r = evaluate_trials(np.asarray(segments)[None], config.world, config.episode, config.seed,
-                            generation, [index],
-                            backend=robot_backend(device, config.brain, config.episode), trials=trials,
-                            first_trial=FRESH_TRIAL, blind=blind)
-        out.append(float(r.lap_rate[0]))
-    return tuple(out)
+                  trials=SENSING_TRIALS, evaluator=None):
+    """``(sighted, blind)`` lap rates of one individual over ``trials`` fresh trials, the
+    two on the ``evaluator``'s workers side by side (default: in this process)."""
+    evaluator = evaluator or SerialEvaluator()
+    brain_d = None if config.brain is None else config.brain.to_dict()
+    job = (np.asarray(segments)[None], config.world.to_dict(), config.episode.to_dict(),
+           config.seed, generation, [index], device, trials, FRESH_TRIAL, brain_d)
+    res = dict(evaluator.map(evaluate_chunk, [(*job, False), (*job, True)]))
+    return float(res[0]["lap_rate"][0]), float(res[1]["lap_rate"][0])
 
 
 class SerialEvaluator:
@@ -274,6 +274,12 @@ def make_evaluator(workers=1, dask=None, dask_timeout=DEFAULT_TIMEOUT):
     return SerialEvaluator() if workers == 1 else PoolEvaluator(workers)
 
 
+#: chunks per worker a generation is split in, so that a worker whose chunks ran fast takes
+#: another one (an individual's evaluation takes from a few samples, a crash, to the sample
+#: limit): the workers finish nearly together
+CHUNKS_PER_WORKER = 4
+
+
 def evaluate_population(config: EvolutionConfig, population, generation, evaluator,
                         device=DeviceSpec(), on_chunk=None, indices=None, trials=None,
                         first_trial=0):
@@ -282,7 +288,8 @@ def evaluate_population(config: EvolutionConfig, population, generation, evaluat
     trials are the evolution's unless ``trials`` / ``first_trial`` say otherwise."""
     P = population.shape[0]
     indices = list(range(P)) if indices is None else [int(i) for i in indices]
-    n_chunks = min(P, max(1, evaluator.n_workers))
+    workers = max(1, evaluator.n_workers)
+    n_chunks = min(P, workers * CHUNKS_PER_WORKER if workers > 1 else 1)
     bounds = np.linspace(0, P, n_chunks + 1).round().astype(int)
     world_d, episode_d = config.world.to_dict(), config.episode.to_dict()
     brain_d = None if config.brain is None else config.brain.to_dict()
@@ -445,7 +452,8 @@ def _generation(rf, config, population, generation, evaluator, device, bar, dige
         champ = choose_champion(config, population, res["fitness"], generation, evaluator, device)
         c = champ.index
         bar.update(base + P, f"gen {generation}: sensing check")
-        sighted, blind = sensing_check(config, population[c], generation, c, device)
+        sighted, blind = sensing_check(config, population[c], generation, c, device,
+                                       evaluator=evaluator)
         row.update(champion_index=c, champion_fitness=champ.fitness,
                    champion_validation=champ.validation,
                    champion_validation_laps=champ.validation_laps,

@@ -69,14 +69,16 @@ def write_replay_gif(world, trace, path, fps=12, max_frames=150, title=None):
     base = Image.new("RGB", (w + _PANEL, h + 22), "white")
     base.paste(bg, (0, 22))
     frames = []
+
+    def px(x, y):
+        u, v = to_px(x, y)
+        return u, v + 22
+    # the path's points in pixels, each once (not once per frame that shows it)
+    trail = [px(x, y) for x, y in poses[:ks[-1] + 2, :2]]
     for k in ks:
         im = base.copy()
         d = ImageDraw.Draw(im)
-
-        def px(x, y):
-            u, v = to_px(x, y)
-            return u, v + 22
-        pts = [px(x, y) for x, y in poses[:k + 2, :2]]
+        pts = trail[:k + 2]
         if len(pts) > 1:
             d.line(pts, fill=(31, 119, 180), width=2)
         x, y, th = poses[min(k + 1, len(poses) - 1)]

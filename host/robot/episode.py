@@ -42,6 +42,12 @@ __all__ = ["EpisodeParams", "Trace", "EpisodeResult", "TrialResult", "evaluate_t
 #: lap took "over 3000 steps").  It was 4000 with the 4 mm samples of the real Khepera.
 DEFAULT_MAX_SAMPLES = 5000
 
+#: robots ``evaluate_trials`` runs in one batch.  A robot's result does not depend on its
+#: batch; a smaller batch makes retiring a done robot cheaper (the modules' ``select``
+#: rebuilds the tables of the whole batch), while the cost of a sample per robot hardly
+#: depends on the batch's size (docs/evolution.md, "Where the time goes")
+BATCH_ROBOTS = 24
+
 
 @dataclass(frozen=True)
 class EpisodeParams(Params):
@@ -258,8 +264,8 @@ def evaluate_trials(segments, world, params: EpisodeParams, seed, generation, in
     """Score individuals ``indices`` of ``generation`` (their chromosomes ``segments``) on
     ``trials`` trials each (default ``params.trials.trials``), trial k from
     ``start_pose(world, params.trials, seed, generation, index, first_trial + k)`` with the
-    noise seed ``trial_seed(...)`` of the same numbers: all trials run as one batch, and
-    each result depends on nothing else.  Fresh trials for a check use another
+    noise seed ``trial_seed(...)`` of the same numbers, in batches of ``BATCH_ROBOTS``
+    robots: each result depends on nothing else.  Fresh trials for a check use another
     ``first_trial``; ``blind`` forces every sensor to "far"."""
     world = load_world(world)
     segments = np.asarray(segments)
@@ -272,10 +278,12 @@ def evaluate_trials(segments, world, params: EpisodeParams, seed, generation, in
     ks = range(first_trial, first_trial + T)
     poses = [start_pose(world, params.trials, seed, generation, i, k) for i in indices for k in ks]
     seeds = [trial_seed(seed, generation, i, k) for i in indices for k in ks]
-    res = evaluate(np.repeat(segments, T, axis=0), world, seeds, params, backend=backend,
-                   poses=poses, blind=blind)
+    robots = np.repeat(segments, T, axis=0)
+    parts = [evaluate(robots[a:a + BATCH_ROBOTS], world, seeds[a:a + BATCH_ROBOTS], params,
+                      backend=backend, poses=poses[a:a + BATCH_ROBOTS], blind=blind)
+             for a in range(0, n * T, BATCH_ROBOTS) or [0]]
 
-    def per(a):
-        return np.asarray(a).reshape(n, T)
-    return TrialResult(per(res.fitness).mean(1), per(res.lap).mean(1), per(res.crashed).mean(1),
-                       per(res.samples).sum(1), per(res.growth_ticks)[:, 0], per(res.neurons)[:, 0])
+    def per(field):
+        return np.concatenate([getattr(r, field) for r in parts]).reshape(n, T)
+    return TrialResult(per("fitness").mean(1), per("lap").mean(1), per("crashed").mean(1),
+                       per("samples").sum(1), per("growth_ticks")[:, 0], per("neurons")[:, 0])
