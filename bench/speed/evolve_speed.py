@@ -13,7 +13,12 @@ cache), then by the references (the numpy golden model and the numpy/pymunk robo
 ``speedup`` is their ratio.  Figures are medians of several runs.  Then the default
 experiment (``cbm evolve``: population 100, 30 generations, 2 workers, the engine) is timed
 end to end, run-folder writing and final figures included (``--quick``: 3 generations, and
-the 30-generation time projected from them), and so is the experiment with the settings it
+the 30-generation time projected from them), then where its time goes (``_breakdown``: the
+same experiment in one process, each part's processor seconds: growth, module setup, the
+sample loop split into sensing, burst and motion as measured sample by sample on
+generation 0, the evaluation's other Python, the GA, the run-folder files, the final
+replay's figures, trace and GIF), the kernels' compilation (a tiny run with an empty
+kernel cache against the same run with a warm one, fresh processes), and the experiment with the settings it
 had before the sensing evaluation (``earlier_experiment_wall_s``, always 30 generations:
 the ``square`` world, one trial from its start pose, neuron outputs that only fire, 4000
 samples, the real Khepera's 4 mm samples and 53 mm wheel base, every pair crossing, neuron
@@ -23,10 +28,12 @@ last line printed is a JSON object.
     python bench/speed/evolve_speed.py [--quick] [--workers 2]
 """
 
+import collections
 import dataclasses
 import os
 import sys
 import tempfile
+import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from bench import benchlib  # noqa: E402  (the repository first on sys.path)
@@ -91,6 +98,142 @@ def _compare(cfg, repeats, name):
     return P, samples, t_engine, t_golden
 
 
+#: the breakdown's parts: (label, module, function name) of what is timed (exclusive
+#: processor time: a part's time leaves out the parts it calls)
+_PARTS = [("growth", "host.device.emulator", "EmulatorDevice.grow"),
+          ("module setup", "engine.signaling", "SignalState.__init__"),
+          ("module setup", "engine.signaling", "SignalState.select"),
+          ("module setup", "host.device.emulator", "EmulatorDevice.select"),
+          ("sample loop", "host.robot.khepera", "RobotBatch.run_samples"),
+          ("replay: samples (one by one)", "host.robot.khepera", "RobotBatch.sense_drives"),
+          ("replay: samples (one by one)", "host.robot.khepera", "RobotBatch.move_by_sums"),
+          ("replay: samples (one by one)", "engine.signaling", "SignalState._run"),
+          ("evaluation: other Python", "host.robot.episode", "evaluate"),
+          ("evaluation: other Python", "host.evolution.experiment", "evaluate_population"),
+          ("GA", "host.evolution.experiment", "next_generation"),
+          ("run folder files", "host.evolution.runfolder", "RunFolder.append_stats"),
+          ("run folder files", "host.evolution.runfolder", "RunFolder.save_checkpoint"),
+          ("run folder files", "host.evolution.runfolder", "RunFolder.create"),
+          ("run folder files", "machine.chromosome", "Chromosome.save"),
+          ("replay: fitness.png", "host.plots.figures", "plot_fitness"),
+          ("replay: trajectory.png", "host.plots.record", "plot_trials"),
+          ("replay: activations.png", "host.plots.record", "plot_activations"),
+          ("replay: module.png", "host.plots.record", "plot_module"),
+          ("replay: trace.json", "host.plots.record", "write_json"),
+          ("replay: replay.gif", "host.plots.record", "write_replay_gif")]
+
+
+class _Timers:
+    """Exclusive processor seconds of the wrapped functions, by label."""
+
+    def __init__(self):
+        self.seconds = collections.Counter()
+        self._inner = []
+        self._undo = []
+
+    def wrap(self, label, module, name):
+        import importlib
+        owner = importlib.import_module(module)
+        *path, attr = name.split(".")
+        for p in path:
+            owner = getattr(owner, p)
+        fn = getattr(owner, attr)
+
+        def timed(*args, **kwargs):
+            t = time.process_time()
+            self._inner.append(0.0)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                dt = time.process_time() - t
+                self.seconds[label] += dt - self._inner.pop()
+                if self._inner:
+                    self._inner[-1] += dt
+        setattr(owner, attr, timed)
+        self._undo.append((owner, attr, fn))
+
+    def undo(self):
+        for owner, attr, fn in reversed(self._undo):
+            setattr(owner, attr, fn)
+        self._undo.clear()
+
+
+def _sample_split(cfg):
+    """Processor seconds of sensing, burst and motion over generation 0 of ``cfg``, run
+    sample by sample (the same results as the fused loop, whose parts cannot be timed
+    apart): the fractions the fused loop's time is split by."""
+    from host.device import emulator
+    pop = initial_population(cfg.machine_config, cfg.ga, cfg.seed)
+    timers = _Timers()
+    timers.wrap("sensing", "host.robot.kernels", "sense_batch")
+    timers.wrap("burst", "engine.signaling", "SignalState._run")
+    timers.wrap("motion", "host.robot.kernels", "post_batch")
+    parts = emulator.EmulatorDevice.burst_parts
+    emulator.EmulatorDevice.burst_parts = lambda self: None       # the sample-by-sample path
+    try:
+        evaluate_population(cfg, pop, 0, SerialEvaluator(), "engine")
+    finally:
+        emulator.EmulatorDevice.burst_parts = parts
+        timers.undo()
+    return {k: timers.seconds[k] for k in ("sensing", "burst", "motion")}
+
+
+def _breakdown(cfg, generations):
+    """``(total processor seconds, {part: seconds}, split, samples)`` of the default
+    experiment run for ``generations`` in this process (one worker), warm kernel cache."""
+    timers = _Timers()
+    for label, module, name in _PARTS:
+        timers.wrap(label, module, name)
+    run_cfg = EvolutionConfig(cfg.episode, cfg.ga, cfg.world, generations, cfg.seed)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.process_time()
+            rows = run_evolution(os.path.join(tmp, "run"), run_cfg, workers=1, progress=False,
+                                 device="engine")
+            total = time.process_time() - t
+    finally:
+        timers.undo()
+    split = _sample_split(cfg)
+    return total, dict(timers.seconds), split, sum(r["samples_mean"] for r in rows) * cfg.ga.population
+
+
+_TINY_RUN = """
+import os, sys, tempfile, time
+t = time.perf_counter()
+from host.commands.cli import main
+with tempfile.TemporaryDirectory() as tmp:
+    if main(["evolve", "--generations", "1", "--population", "4", "--max-samples", "20",
+             "--workers", "1", "--no-progress", "--out", os.path.join(tmp, "run")]):
+        sys.exit(1)
+print(time.perf_counter() - t)
+"""
+
+
+def _compile_seconds(repeats):
+    """``(cold, warm)`` median seconds of a tiny ``cbm evolve`` (every kernel a run uses)
+    in a fresh process, with an empty kernel cache and with the one the cold run filled."""
+    cold, warm = [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            cold.append(float(benchlib.run_python(_TINY_RUN, numba_cache_dir=cache).split()[-1]))
+            warm.append(float(benchlib.run_python(_TINY_RUN, numba_cache_dir=cache).split()[-1]))
+    return sorted(cold)[len(cold) // 2], sorted(warm)[len(warm) // 2]
+
+
+def _print_breakdown(total, parts, split, samples, gens):
+    loop = parts.get("sample loop", 0.0)
+    s_total = sum(split.values()) or 1.0
+    print(f"where the time goes: the default experiment, {gens} generations, one process, "
+          f"{total:.1f} processor seconds ({samples:,.0f} evaluation samples; load "
+          f"{os.getloadavg()[0]:.2f})")
+    for label, sec in sorted(parts.items(), key=lambda kv: -kv[1]):
+        print(f"  {label:32s} {sec:7.2f} s  {100 * sec / total:5.1f} %")
+        if label == "sample loop":
+            for k, v in split.items():
+                print(f"    {k:30s} {loop * v / s_total:7.2f} s  (as sample by sample on generation 0)")
+    print(f"  {'(not in a part: imports, ...)':32s} {total - sum(parts.values()):7.2f} s")
+
+
 def main(argv=None):
     ap = benchlib.parser(__doc__)
     ap.add_argument("--quick", action="store_true", help="3 repeats and a 3-generation experiment")
@@ -113,6 +256,12 @@ def main(argv=None):
     print(f"experiment: population {P}, {gens} generations, {args.workers} workers, engine: {wall:.1f} s "
           f"(best fitness {rows[-1]['best']:.3f})"
           + (f"; projected for {cfg.generations} generations: {projected:.0f} s" if gens != cfg.generations else ""))
+    b_gens = 3 if args.quick else cfg.generations
+    total, parts, split, b_samples = _breakdown(cfg, b_gens)
+    _print_breakdown(total, parts, split, b_samples, b_gens)
+    cold, warm = _compile_seconds(1 if args.quick else 3)
+    print(f"kernel compilation: a tiny cbm evolve takes {cold:.1f} s with an empty kernel cache, "
+          f"{warm:.1f} s with a warm one: {cold - warm:.1f} s compiling")
     early = _earlier(cfg.seed)
     early_wall, early_rows = _timed_run(early, args.workers)
     print(f"the earlier default experiment (square, 1 trial, 'fired', 4000 samples, 4 mm samples): "
@@ -126,7 +275,14 @@ def main(argv=None):
         "default_speedup": round(d_golden / d_engine, 2),
         "experiment_generations": gens, "experiment_wall_s": round(wall, 2),
         "experiment_wall_s_30_generations": round(projected, 1),
-        "earlier_experiment_wall_s": round(early_wall, 2), "workers": args.workers})
+        "earlier_experiment_wall_s": round(early_wall, 2), "workers": args.workers,
+        "default_samples_per_s_per_core": round(d_samples / d_engine),
+        "breakdown_generations": b_gens, "breakdown_cpu_s": round(total, 2),
+        "breakdown_s": {k: round(v, 2) for k, v in sorted(parts.items(), key=lambda kv: -kv[1])},
+        "sample_loop_split_s": {k: round(parts.get("sample loop", 0.0) * v / (sum(split.values()) or 1.0), 2)
+                                for k, v in split.items()},
+        "compile_s": round(cold - warm, 2), "tiny_run_cold_s": round(cold, 2),
+        "tiny_run_warm_s": round(warm, 2)})
     return 0
 
 
