@@ -18,6 +18,10 @@ what is built for a machine's ports (the serial link, the Verilator harness) tak
   module 1 without waiting: the bursts run at the same time, and the answers still come
   in order.  A command for a module that is still busy waits (``cmd.ready`` low), and so do
   the commands behind it.
+- ``resident=True`` adds the resident brain (``hdl.resident.BrainUnit``): BRAIN_TABLE and
+  BRAIN_RUN are answered by it, once every earlier command is answered; while it runs a
+  command it drives the modules' streams.  Off (the default) the array is as before (a
+  plain array answers them as unknown commands).
 """
 
 from amaranth import *
@@ -25,6 +29,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.fifo import SyncFIFO
 
 from machine.checks import check_int
+from machine.errors import ConfigError
 
 from machine import protocol as proto
 from .host_port import machine_port
@@ -41,18 +46,26 @@ class ModuleArray(wiring.Component):
     design : ``machine.Design``, the same for every module
     modules : 1..``machine.protocol.MAX_MODULES``
     order_depth : commands accepted but not yet answered, at most (2..1024)
+    resident : the resident brain's table and sequencer (``hdl.resident``) beside the routing
     """
 
-    def __new__(cls, design, modules, order_depth=16, *, src_loc_at=0):
+    def __new__(cls, design, modules, order_depth=16, resident=False, *, src_loc_at=0):
         modules = proto.check_modules(modules)
         order_depth = check_int(order_depth, "order_depth", 2, 1024)
+        if not isinstance(resident, bool):
+            raise ConfigError(f"resident must be True or False, not {resident!r}")
         machines = [Machine(design) for _ in range(modules)]     # refuses a bad design first
+        brain = None
+        if resident:
+            from .resident import BrainUnit
+            brain = BrainUnit(design, modules)
         self = super().__new__(cls, src_loc_at=src_loc_at + 1)
         self._machines = machines
         self._order_depth = order_depth
+        self._brain = brain
         return self
 
-    def __init__(self, design, modules, order_depth=16, *, src_loc_at=0):
+    def __init__(self, design, modules, order_depth=16, resident=False, *, src_loc_at=0):
         super().__init__(machine_port())
 
     machines = property(lambda self: list(self._machines))
@@ -62,6 +75,9 @@ class ModuleArray(wiring.Component):
     config = property(lambda self: self._machines[0].config)
     lanes = property(lambda self: self._machines[0].lanes)
     timing = property(lambda self: self._machines[0].timing)
+    resident = property(lambda self: self._brain is not None)
+    #: for simulation testbenches: module 0's cycle counter (every module's counts alike)
+    cycles = property(lambda self: self._machines[0].cycles)
 
     def elaborate(self, platform):
         m = Module()
@@ -157,4 +173,38 @@ class ModuleArray(wiring.Component):
             self.busy.eq(Cat(mach.busy for mach in self._machines).any() | order.r_rdy),
             self.done.eq(Cat(mach.done for mach in self._machines).any()),
         ]
+        if self._brain is not None:
+            self._resident(m, header, op, taken, order, sel, left)
         return m
+
+    def _resident(self, m, header, op, taken, order, sel, left):
+        """The resident brain: a BRAIN_* command word and, while the unit runs a command,
+        every word and answer are its own (these assignments override the routing's)."""
+        m.submodules.brain = brain = self._brain
+        machines = self._machines
+        is_brain = Signal()
+        own = Signal()
+        m.d.comb += [
+            is_brain.eq(header & ((op == proto.OP_BRAIN_TABLE) | (op == proto.OP_BRAIN_RUN))),
+            own.eq(brain.active | is_brain),
+            brain.can_start.eq(~order.r_rdy & ~Cat(mach.busy for mach in machines).any()),
+            brain.cmd.payload.eq(self.cmd.payload),
+            brain.cmd.valid.eq(self.cmd.valid & own),
+            brain.rsp.ready.eq(self.rsp.ready),
+            brain.m_ready.eq(Cat(mach.cmd.ready for mach in machines)),
+            brain.r_valid.eq(Cat(mach.rsp.valid for mach in machines)),
+            brain.r_last.eq(Cat(mach.rsp.payload.last for mach in machines)),
+            brain.r_data.eq(Array(mach.rsp.payload.data for mach in machines)[brain.cur]),
+            self.busy.eq(Cat(mach.busy for mach in machines).any() | order.r_rdy | brain.active),
+        ]
+        with m.If(own):
+            m.d.comb += [self.cmd.ready.eq(brain.cmd.ready), order.w_en.eq(0)]
+            m.d.comb += [mach.cmd.valid.eq(0) for mach in machines]
+            with m.If(taken):                      # its data words change no selection
+                m.d.sync += [sel.eq(sel), left.eq(left)]
+        with m.If(brain.active):
+            m.d.comb += [self.rsp.valid.eq(brain.rsp.valid), self.rsp.payload.eq(brain.rsp.payload),
+                         order.r_en.eq(0), self.done.eq(brain.done)]
+            for k, mach in enumerate(machines):
+                m.d.comb += [mach.cmd.valid.eq(brain.m_valid[k]), mach.cmd.payload.eq(brain.m_payload),
+                             mach.rsp.ready.eq(brain.r_ready[k])]

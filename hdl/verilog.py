@@ -41,15 +41,16 @@ def _check_name(name):
         raise ConfigError(f"module name must be a Verilog identifier, not {name!r}")
 
 
-def convert(design, name=DEFAULT_NAME, modules=1):
-    """Verilog text of the machine for a ``machine.Design``; with ``modules`` above 1, of a
-    ``hdl.modules.ModuleArray`` of that many machines (the same ports)."""
+def convert(design, name=DEFAULT_NAME, modules=1, resident=False):
+    """Verilog text of the machine for a ``machine.Design``; with ``modules`` above 1 (or
+    ``resident``), of a ``hdl.modules.ModuleArray`` of that many machines (the same ports;
+    ``resident``: with the resident brain, ``hdl.resident``)."""
     _check_name(name)
-    if proto.check_modules(modules) == 1:
+    if proto.check_modules(modules) == 1 and not resident:
         top = Machine(design)
     else:
         from .modules import ModuleArray
-        top = ModuleArray(design, modules)
+        top = ModuleArray(design, modules, resident=resident)
     return verilog.convert(top, name=name, emit_src=False)
 
 

@@ -24,6 +24,8 @@ command                opcode  argument        data words (host)   response befo
 ``SIGNAL``             0x21    K (16 bits)     n_inputs drives     -- (ack: K)
 ``READ_OUTPUTS``       0x22    --              --                  n_channels sums
 ``MODULE``             0x30    k               --                  -- (ack: the module count)
+``BRAIN_TABLE``        0x31    E               1 + K * n_inputs    -- (a resident array only)
+``BRAIN_RUN``          0x32    n               n * E drives        n * K * n_channels values
 (any other)            --      --              --                  -- (ack opcode 0xFF)
 =====================  ======  ==============  ==================  ========================
 
@@ -32,6 +34,11 @@ behind one command stream), which sends the following commands to module ``k`` a
 answers every command in the order sent, so that commands to different modules overlap;
 a plain ``Machine`` answers it as an unknown command (``OP_ERROR << 24 | 0x30``), and an
 array answers a ``k`` beyond its modules ``OP_ERROR << 24 | K << 8 | 0x30``.
+
+``BRAIN_TABLE`` and ``BRAIN_RUN`` are answered by a *resident* module array (``ModuleArray(...,
+resident=True)``, ``hdl.resident``): a brain of ``K`` modules with its connection table on the
+chip, run for ``n`` brain steps without a host round trip (``brain_entry`` gives a table
+word's layout, ``docs/machine.md`` the whole).
 
 Cells are in raster order, one per data word, in the low bits (a segment: ``segment_bits``;
 a state word: the packed word of ``machine.phenotype``, 12 bits by default; a drive:
@@ -58,7 +65,8 @@ __all__ = [
     "INFO_WORDS", "STABLE_BIT", "GROWN_BIT", "CYCLE_BITS", "MAX_CHANNEL_CELLS", "channel_bits",
     "activity_max", "cell_burst_max", "max_channel_cells", "check_channels", "ACTIVITY_INPUT_BIT",
     "check_modules", "data_words", "command_word", "split_word", "info_words", "GrowAck",
-    "decode_grow", "Status", "decode_status",
+    "decode_grow", "Status", "decode_status", "OP_BRAIN_TABLE", "OP_BRAIN_RUN", "Feed",
+    "brain_entry", "split_entry", "check_resident", "MAX_BRAIN_RUN", "ENTRY_BITS",
 ]
 
 
@@ -81,13 +89,16 @@ class Opcode(IntEnum):
     SIGNAL = 0x21
     READ_OUTPUTS = 0x22
     MODULE = 0x30
+    BRAIN_TABLE = 0x31
+    BRAIN_RUN = 0x32
     #: acknowledge opcode of an unknown command (its result is the unknown opcode)
     ERROR = 0xFF
 
 
 #: the opcodes as plain ints, for the gateware's case patterns
 OP_INFO, OP_STATUS, OP_LOAD_GENOTYPE, OP_WRITE_PHENOTYPE, OP_READ_PHENOTYPE, OP_GROW, \
-    OP_SIGNAL, OP_READ_OUTPUTS, OP_MODULE, OP_ERROR = (int(op) for op in Opcode)
+    OP_SIGNAL, OP_READ_OUTPUTS, OP_MODULE, OP_BRAIN_TABLE, OP_BRAIN_RUN, OP_ERROR = \
+    (int(op) for op in Opcode)
 #: most modules of one module array (``MODULE``'s argument and the error ack's count field)
 MAX_MODULES = 256
 
@@ -165,6 +176,50 @@ def check_channels(config):
 def check_modules(value, name="modules"):
     """A module array's number of modules, ``1..MAX_MODULES`` (``ConfigError`` otherwise)."""
     return check_int(value, name, 1, MAX_MODULES)
+
+
+class Feed(IntEnum):
+    """What feeds an input cell of a resident brain (a ``BRAIN_TABLE`` entry's kind)."""
+
+    NONE = 0          # nothing: drive 0
+    SPIKE = 1         # a connection: ``level`` if its source channel's value was above 0
+    CLAMP = 2         # a connection: the source channel's value clamped to 0..drive_max
+    EXTERNAL = 3      # external input ``source``: the drive the host gives each brain step
+
+
+#: a ``BRAIN_TABLE`` entry's bits: kind 0..1, level 8..15, source 16..31
+ENTRY_BITS = 32
+#: the most brain steps of one ``BRAIN_RUN`` (its 24-bit argument)
+MAX_BRAIN_RUN = (1 << 24) - 1
+
+
+def brain_entry(kind, source=0, level=0):
+    """A ``BRAIN_TABLE`` entry word: ``kind | level << 8 | source << 16`` (``Feed``; for a
+    connection ``source`` is the flat channel index ``module * n_channels + channel`` of
+    the previous brain step's value, for an external input its index)."""
+    kind = Feed(kind)
+    if not 0 <= level < 256 or not 0 <= source < (1 << 16):
+        raise InputError(f"a brain table entry needs an 8-bit level and a 16-bit source, "
+                         f"not {level!r}, {source!r}")
+    return int(kind) | level << 8 | source << 16
+
+
+def split_entry(word):
+    """``(Feed, source, level)`` of a ``BRAIN_TABLE`` entry word."""
+    return Feed(word & 3), word >> 16 & 0xFFFF, word >> 8 & 0xFF
+
+
+def check_resident(config, modules):
+    """Refuse a resident array whose table indices would not fit their fields: the flat
+    channel index (16 bits) and the data word index of BRAIN_TABLE's error result."""
+    modules = check_modules(modules)
+    if modules * config.n_channels > 1 << 16:
+        raise ConfigError(f"a resident array of {modules} modules of {config.n_channels} channels "
+                          f"has {modules * config.n_channels} channels; at most 65536")
+    if modules * config.n_inputs > 0xFFFE:
+        raise ConfigError(f"a resident array of {modules} modules of {config.n_inputs} input cells "
+                          f"has {modules * config.n_inputs} table entries; at most 65534")
+    return modules
 
 
 def data_words(config, opcode):

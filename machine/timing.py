@@ -34,7 +34,17 @@ GROW                ``ticks * pass_period + 1`` (``ticks`` as ``emulator.grow`` 
 SIGNAL, K steps     ``n_in + 1 + K * pass_period`` for K > 0, ``n_in + 2`` for K = 0
 READ_OUTPUTS        ``C + 2``
 unknown opcode      2
+BRAIN_TABLE         ``K * n_in + 2`` (a resident array of ``K`` modules)
+BRAIN_RUN, n steps  ``1 + n * brain_step`` (below)
 ==================  ===========================================================
+
+A resident array (``hdl.resident``) runs one brain step of ``E`` external drives and ``s``
+signaling steps on its ``K`` modules as: the ``E`` drive words, then every module's SIGNAL
+word and ``n_in`` drives (``A = n_in + 1`` cycles a module, one after another, so the bursts
+of ``B = s * pass_period`` overlap), then every module's READ_OUTPUTS (``Q = C + 3``: issued
+when the module is done, its ``C`` sums streamed to the host, its acknowledge taken)::
+
+    brain_step = E + Q + max(K*A + (K-1)*Q,  A + B + (K-1)*Q,  K*A + B)
 
 This module is the prediction; ``tests/hdl`` check the gateware against it on every command.
 """
@@ -129,6 +139,23 @@ class Timing:
 
     def unknown(self):
         return 2
+
+    def brain_table(self, modules):
+        """BRAIN_TABLE on a resident array of ``modules`` modules."""
+        return _count(modules, "modules") * self._config.n_inputs + 2
+
+    def brain_step(self, modules, external, steps):
+        """One brain step of a resident array (``modules`` modules, ``external`` drives a
+        step, ``steps`` signaling steps a module): see the module docstring."""
+        K = check_int(modules, "modules", lo=1)
+        E, s = _count(external, "external"), check_int(steps, "steps", lo=1)
+        A, B, Q = self._config.n_inputs + 1, s * self.pass_period, self._config.n_channels + 3
+        return E + Q + max(K * A + (K - 1) * Q, A + B + (K - 1) * Q, K * A + B)
+
+    def brain_run(self, brain_steps, modules, external, steps):
+        """BRAIN_RUN of ``brain_steps`` brain steps (``brain_step`` each)."""
+        n = _count(brain_steps, "brain_steps")
+        return 1 + (n * self.brain_step(modules, external, steps) if n else 0)
 
     def command(self, name, **kw):
         """Cycles of a command by its protocol name (``"grow"``, ``"signal"``, ...)."""

@@ -12,10 +12,11 @@ from typing import Callable
 
 import numpy as np
 
-from machine.protocol import (INFO_WORDS, MAX_MODULES, MAX_STEPS, OP_GROW, OP_INFO,
-                              OP_LOAD_GENOTYPE, OP_MODULE, OP_READ_OUTPUTS, OP_READ_PHENOTYPE,
-                              OP_SIGNAL, OP_STATUS, OP_WRITE_PHENOTYPE, STATUS_WORDS, command_word,
-                              decode_grow, decode_status, info_words, split_word)
+from machine.protocol import (INFO_WORDS, MAX_BRAIN_RUN, MAX_MODULES, MAX_STEPS, OP_BRAIN_RUN,
+                              OP_BRAIN_TABLE, OP_GROW, OP_INFO, OP_LOAD_GENOTYPE, OP_MODULE,
+                              OP_READ_OUTPUTS, OP_READ_PHENOTYPE, OP_SIGNAL, OP_STATUS,
+                              OP_WRITE_PHENOTYPE, STATUS_WORDS, Feed, command_word, decode_grow,
+                              decode_status, info_words, split_entry, split_word)
 from machine.checks import check_int
 from machine.chromosome import validate_segments
 from machine.config import check_drives
@@ -130,6 +131,48 @@ class Protocol:
         (``hdl.modules.ModuleArray``); the result is the array's number of modules."""
         k = check_int(k, "module", 0, MAX_MODULES - 1, InputError)
         return Request(f"module {k}", OP_MODULE, [command_word(OP_MODULE, k)], 1)
+
+    def brain_table(self, modules, steps, entries, n_external):
+        """Load a resident brain's table (a resident array of ``modules`` modules): ``steps``
+        signaling steps a brain step, one entry word per input cell of every module
+        (``machine.protocol.brain_entry``, module by module), ``n_external`` external inputs."""
+        K = check_int(modules, "modules", 1, MAX_MODULES, InputError)
+        steps = check_int(steps, "steps", 1, MAX_STEPS, InputError)
+        cfg = self._config
+        entries = [int(w) for w in entries]
+        if len(entries) != K * cfg.n_inputs:
+            raise InputError(f"a brain table of {K} modules of {cfg.n_inputs} input cells has "
+                             f"{K * cfg.n_inputs} entries, not {len(entries)}")
+        E = check_int(n_external, "external inputs", 0, K * cfg.n_inputs, InputError)
+        for j, w in enumerate(entries):
+            kind, source, level = split_entry(w)
+            bound = E if kind is Feed.EXTERNAL else K * cfg.n_channels
+            if (w & 0xFC or (kind is not Feed.NONE and source >= bound)
+                    or (kind is Feed.SPIKE and level > cfg.drive_max)
+                    or (kind is not Feed.SPIKE and level) or (kind is Feed.NONE and source)):
+                raise InputError(f"brain table entry {j} ({w:#010x}) is not an entry of this "
+                                 f"table ({kind.name.lower()}, source {source}, level {level})")
+        return Request("brain_table", OP_BRAIN_TABLE,
+                       [command_word(OP_BRAIN_TABLE, E), steps] + entries, 1)
+
+    def brain_run(self, modules, drives):
+        """Run a resident brain for ``len(drives)`` brain steps with ``drives`` ``(n, E)``
+        (each step's external drives, ``0..drive_max``); the result is every module's channel
+        values per brain step, ``(n, modules * n_channels)`` int64."""
+        K = check_int(modules, "modules", 1, MAX_MODULES, InputError)
+        d = np.asarray(drives)
+        if d.ndim != 2 or not np.issubdtype(d.dtype, np.integer) and d.size:
+            raise InputError(f"brain drives must be an integer array (brain steps, external "
+                             f"inputs), not of shape {d.shape}")
+        n = check_int(d.shape[0], "brain steps", 0, MAX_BRAIN_RUN, InputError)
+        if d.size and (d.min() < 0 or d.max() > self._config.drive_max):
+            raise InputError(f"brain drives must be in 0..{self._config.drive_max}")
+        C = self._config.n_channels
+
+        def dec(words, _):
+            return np.array([_signed32(w) for w in words], np.int64).reshape(n, K * C)
+        return Request("brain_run", OP_BRAIN_RUN, [command_word(OP_BRAIN_RUN, n)]
+                       + [int(v) for v in d.reshape(-1)], n * K * C + 1, dec)
 
     def raw(self, opcode, arg=0, data=(), n_response=1, ack_opcode=None):
         """Any command word (for tests of the machine's answer to an unknown opcode)."""

@@ -18,11 +18,18 @@ _STOP = object()
 
 
 class SimTransport:
-    def __init__(self, design, vcd=None):
+    """One simulated machine, or with ``modules`` (and ``resident``) a module array
+    (``hdl.modules.ModuleArray``) of that many behind the same ports."""
+
+    def __init__(self, design, vcd=None, modules=1, resident=False):
         from amaranth.sim import Simulator
         from hdl.machine import Machine
+        from hdl.modules import ModuleArray
         from host.device.sim_driver import CLOCK_PERIOD, MachineDriver
-        self.machine = Machine(design)
+        if modules == 1 and not resident:
+            self.machine = Machine(design)
+        else:
+            self.machine = ModuleArray(design, modules, resident=resident)
         self._inbox = queue.Queue()
         self._outbox = queue.Queue()
         sim = Simulator(self.machine)

@@ -178,13 +178,14 @@ def _install(staged, final):
         sync_path(folder)
 
 
-def build_library(design, quiet=True, serial=None, modules=1):
+def build_library(design, quiet=True, serial=None, modules=1, resident=False):
     """Path of the compiled shared library for this configuration (built if needed).
 
     ``serial``: None for the bare machine (``verilator_harness.cpp``), or a dict of
     ``hdl.verilog.convert_serial`` options (``divisor``, ...) for the machine behind its
     serial link and UART (``verilator_serial_harness.cpp``).  ``modules`` above 1: a
-    module array of that many machines (``hdl.modules.ModuleArray``, the same ports).
+    module array of that many machines (``hdl.modules.ModuleArray``, the same ports);
+    ``resident``: a resident array (its brain unit, ``hdl.resident``).
 
     The cache entry (``cache_dir()/verilator/KEY``) is built in a folder of this process's
     own beside it and renamed into place once complete: the library, the Verilog and last
@@ -198,7 +199,8 @@ def build_library(design, quiet=True, serial=None, modules=1):
     _need("make", "install make (Debian: apt-get install make)")
     _need("g++", "install a C++ compiler (Debian: apt-get install g++)")
     if serial is None:
-        verilog, top, harness_name = convert(design, modules=modules), DEFAULT_NAME, "verilator_harness.cpp"
+        verilog, top, harness_name = (convert(design, modules=modules, resident=resident),
+                                      DEFAULT_NAME, "verilator_harness.cpp")
     else:
         verilog = convert_serial(design, **serial)
         top, harness_name = SERIAL_NAME, "verilator_serial_harness.cpp"

@@ -42,11 +42,14 @@ def _chromosome(spec, rng):
     return [int(v) for v in seg]
 
 
-def random_brain_dict(seed, max_modules=5, max_size=5):
+def random_brain_dict(seed, max_modules=5, max_size=5, one_config=False):
     """A random valid brain as its file's mapping (inline chromosomes): 2..max_modules
-    modules of boxes with sides 2..max_size."""
+    modules of boxes with sides 2..max_size (``one_config``: all of one configuration, as a
+    resident brain needs)."""
     rng = np.random.default_rng(seed)
     specs = [_config_spec(rng, k, max_size) for k in range(int(rng.integers(1, 4)))]
+    if one_config:
+        specs = specs[:1]
     n = int(rng.integers(2, max_modules + 1))
     mods = []
     for m in range(n):
