@@ -29,6 +29,7 @@ from amaranth.lib import data, wiring
 from amaranth.lib.fifo import SyncFIFO
 
 from machine.checks import check_int
+from machine.design import Design
 from machine.errors import ConfigError
 
 from machine import protocol as proto
@@ -54,6 +55,8 @@ class ModuleArray(wiring.Component):
         order_depth = check_int(order_depth, "order_depth", 2, 1024)
         if not isinstance(resident, bool):
             raise ConfigError(f"resident must be True or False, not {resident!r}")
+        if resident and isinstance(design, Design):   # (a bad design: the machine's message)
+            proto.check_resident(design.config, modules)
         machines = [Machine(design) for _ in range(modules)]     # refuses a bad design first
         brain = None
         if resident:
