@@ -1,0 +1,116 @@
+"""A brain resident on one chip (``host.device.resident``) against the golden model
+(``emulator.brain``): random brains of one configuration (both presets, feedback loops,
+fan-in, both modes) on Verilator and on the Amaranth simulator; outputs, every channel,
+the growth the modules did on the chip and the final states identical; the brain steps'
+cycles of the timing model equal to what module 0's STATUS counter counts; a brain in a
+larger array; the shipped example; the brains resident mode refuses."""
+
+import numpy as np
+import pytest
+
+# --- golden-model names (kept in one block) ---------------------------------------------
+import emulator.brain as golden
+from machine.brain import Brain
+# ------------------------------------------------------------------------------------------
+
+import host.device.resident as resident
+from brain_cases import random_brain_dict, random_inputs
+from machine.errors import ConfigError
+from repo_paths import BRAINS
+
+#: ``random_brain_dict(seed, 3, 3, one_config=True)`` with activity across connections:
+#: 2 (three 2x2x2 cho-song, both modes, self-loops, fan-in), 31 (two 2x2x3 codi-1bit, both
+#: modes, a self-loop)
+VERILATOR_SEEDS = (2, 31)
+SIM_SEED = 36
+SLOW_SEEDS = (33, 67, 112, 129, 140, 150, 187, 271, 284)
+
+
+def _brain(seed):
+    return Brain.from_dict(random_brain_dict(seed, 3, 3, one_config=True))
+
+
+def _same_run(brain, inputs, n_steps, device, modules=None):
+    """Run resident on ``device`` and on the golden model; every result identical; the
+    state left open for more checks."""
+    g = golden.BrainState(brain)
+    tg = golden.run_brain(brain, inputs, n_steps, channels=True, state=g)
+    st = resident.BrainState(brain, device, modules=modules)
+    try:
+        for pd, pg in zip(st.growth, g.growth):           # grown on the chip itself
+            assert pd.phenotype == pg.phenotype
+            np.testing.assert_array_equal(pd.ticks, pg.ticks)
+            np.testing.assert_array_equal(pd.stable, pg.stable)
+        tr = resident.run_brain(brain, inputs, n_steps, channels=True, state=st)
+        np.testing.assert_array_equal(tr.outputs, tg.outputs)
+        for a, b in zip(tr.channels, tg.channels):
+            np.testing.assert_array_equal(a, b)
+        for pd, pg in zip(st.phenotypes(), g.phenotypes()):
+            assert pd == pg
+        assert st.brain_steps == n_steps
+        np.testing.assert_array_equal(st.values, np.concatenate(g.values))
+    except BaseException:
+        st.close()
+        raise
+    return st, tg
+
+
+def _check(seed, device, n_steps, modules=None):
+    brain = _brain(seed)
+    inputs = random_inputs(brain, n_steps + 3, np.random.default_rng(seed))
+    st, tg = _same_run(brain, inputs[:n_steps], n_steps, device, modules)
+    with st:
+        # module 0's cycle counter over 3 more brain steps in one BRAIN_RUN: the run's
+        # timing-model cycles and the cycle its acknowledge is taken in
+        a, b = st.counter(), st.counter()
+        st.run(inputs[n_steps:])
+        c = st.counter()
+        assert c - b - (b - a) == 3 * st.cycles_per_step + 2
+    assert any((ch != 0).any() for ch in tg.channels)
+
+
+@pytest.mark.parametrize("seed", VERILATOR_SEEDS)
+def test_random_brains_resident_on_verilator_run_as_on_the_golden_model(seed):
+    _check(seed, "verilator", 8)
+
+
+def test_a_tiny_brain_resident_on_the_amaranth_simulator_in_a_larger_array():
+    """Three machines for a brain of two: the third is fed nothing, its sums ignored."""
+    brain = _brain(SIM_SEED)
+    assert len(brain.modules) == 2
+    _check(SIM_SEED, "sim", 4, modules=3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SLOW_SEEDS)
+def test_more_random_brains_resident_on_verilator(seed):
+    _check(seed, "verilator", 10)
+
+
+def test_the_resident_example_on_verilator():
+    brain = Brain.load(BRAINS / "trio.json")
+    inputs = brain.load_inputs(BRAINS / "trio.inputs.json", 12)
+    st, tg = _same_run(brain, inputs, 12, "verilator")
+    with st:
+        assert (tg.outputs != 0).any()
+        assert st.cycles_per_step == 100         # docs/brain.md gives this figure
+        assert st.chip.timing.brain_table(3) == 14
+
+
+@pytest.mark.parametrize("change,words", [
+    (lambda b: b, "resident mode needs every module of one configuration; this brain has 2 "
+                  "(the paged mode runs it)"),
+])
+def test_a_brain_of_two_configurations_is_refused(change, words):
+    brain = change(Brain.load(BRAINS / "loop3.json"))
+    with pytest.raises(ConfigError, match=f"^{words}$".replace("(", r"\(").replace(")", r"\)")):
+        resident.BrainState(brain, "sim")
+
+
+def test_too_small_an_array_and_other_devices_are_refused():
+    brain = _brain(SIM_SEED)
+    with pytest.raises(ConfigError, match=r"^resident mode needs a module a machine; the brain has "
+                                          r"2 modules, the array 1 \(the paged mode runs it\)$"):
+        resident.BrainState(brain, "sim", modules=1)
+    with pytest.raises(ConfigError, match="^--device emulator: a resident brain runs on sim or verilator$"):
+        resident.BrainState(brain, "emulator")
