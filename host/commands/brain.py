@@ -3,11 +3,12 @@
 ``cbm brain check FILE [--grow]`` validates the brain (and every chromosome file it names)
 and prints a summary; ``--grow`` also grows every module and counts its cells.
 ``cbm brain run FILE --steps N [--device engine|emulator|sim|verilator|serial:PORT,...]
-[--inputs FILE] [--channels] [--state STATE] --out DIR`` runs N brain steps and writes
+[--inputs FILE] [--channels] [--resident] [--state STATE] --out DIR`` runs N brain steps and writes
 ``DIR/trains.json`` (every external output's value per brain step; with ``--channels`` every
 module channel's too) and ``DIR/trains.png``.  On the gateware devices the brain is paged
 through one machine per configuration (``host.device.brain``) and the run prints the machine
-cycles per brain step.  Every device gives the same bytes; everything is checked (and the
+cycles per brain step; with ``--resident`` (sim, verilator) the brain is resident on one
+chip instead (``host.device.resident``).  Every device gives the same bytes; everything is checked (and the
 gateware devices opened, the modules grown) before DIR is created (docs/brain.md).
 ``cbm brain grow FILE -o STATE.npz`` grows every module into a brain state file that ``run
 --state`` starts from; ``cbm brain show FILE --out DIR`` draws the module graph
@@ -24,7 +25,8 @@ from machine.errors import ConfigError
 from machine.files import check_output_folder, write_atomic
 
 __all__ = ["configure", "main", "summary", "trains_document", "trains_text", "TRAINS_FORMAT",
-           "TRAINS_FILE", "FIGURE_FILE", "GRAPH_FILE", "DEVICES", "MAX_BRAIN_STEPS", "cycle_lines"]
+           "TRAINS_FILE", "FIGURE_FILE", "GRAPH_FILE", "DEVICES", "MAX_BRAIN_STEPS", "cycle_lines",
+           "resident_lines"]
 
 TRAINS_FORMAT = "cbm-brain-trains"
 TRAINS_FILE = "trains.json"
@@ -61,6 +63,10 @@ def configure(p):
                         "(default: every input 0)")
     r.add_argument("--channels", action="store_true",
                    help="also record every module channel's value in trains.json")
+    r.add_argument("--resident", action="store_true",
+                   help="with --device sim or verilator: the brain resident on one chip, a module "
+                        "array of one machine per module with the connection table on the chip "
+                        "(every module of one configuration), brain steps run without the host")
     r.add_argument("--state", metavar="FILE", default=None,
                    help="start from this brain state (cbm brain grow) instead of growing")
     r.add_argument("--out", required=True, help="output folder")
@@ -188,6 +194,24 @@ def cycle_lines(state, n_steps, before=None, after=None):
     return lines
 
 
+def resident_lines(state, n_steps, counted=None):
+    """What a resident run prints about its cycles: the timing model's per brain step, the
+    table's and the growth's, and, given the cycles module 0's counter counted over the
+    run, the verdict."""
+    from host.device.resident import RUN_CHUNK, run_cycles
+    cfg, K = state.design.config, state.modules
+    lines = [f"gateware (resident, one array of {K} {_box(cfg)} module{'s' if K != 1 else ''}): "
+             f"{state.cycles_per_step} machine cycles per brain step by the timing model; table "
+             f"{state.chip.timing.brain_table(K)} cycles, growth {state.growth_cycles} cycles"]
+    if counted is not None:
+        want = run_cycles(state, n_steps)
+        runs = -(-n_steps // RUN_CHUNK)
+        lines.append(f"gateware counted {counted} cycles in {n_steps} brain steps ({n_steps} x "
+                     f"{state.cycles_per_step} + 2 x {runs} BRAIN_RUN{'s' if runs != 1 else ''}: "
+                     f"{'as predicted' if counted == want else 'NOT as predicted'})")
+    return lines
+
+
 def trains_document(brain: Brain, trace, n_steps):
     """The mapping of ``trains.json``: the run's shape and every external output's values
     per brain step (and with channels, every module channel's as ``MODULE.CHANNEL``)."""
@@ -230,10 +254,16 @@ def _run(args):
         from machine.brain_state import load_brain_state
         growth = load_brain_state(args.state, brain)
     paged = None
+    if args.resident and (isinstance(device, str) or device.kind.value not in COUNTED):
+        raise ConfigError(f"--resident: a resident brain runs on --device sim or verilator, "
+                          f"not {device if isinstance(device, str) else device.name}")
     if device == "engine":
         from engine.brain import run_brain
     elif device == "emulator":
         from emulator.brain import run_brain
+    elif args.resident:         # opened, grown and its table loaded before --out is created
+        from host.device.resident import BrainState, run_brain
+        paged = BrainState(brain, device)
     else:                       # opened and grown before --out is created
         from host.device.brain import BrainState, run_brain
         paged = BrainState(brain, device)
@@ -244,11 +274,20 @@ def _run(args):
         kw = {} if paged is None else {"state": paged}
         if growth is not None:
             kw["state"] = (engine_brain_state if device == "engine" else emulator_brain_state)(brain, growth)
-        before = paged.counters() if paged is not None and device.kind.value in COUNTED else None
+        if args.resident:       # module 0's counter: twice, to take out the reading's own cycles
+            first = paged.counter()
+            before = [paged.counter()]
+            base = before[0] - first
+        else:
+            before = paged.counters() if paged is not None and device.kind.value in COUNTED else None
         trace = run_brain(brain, inputs, n_steps, channels=args.channels,
                           progress=lambda done: bar.update(done) if done % 16 == 0 or done == n_steps else None,
                           **kw)
-        after = paged.counters() if before is not None else None
+        after = None
+        if args.resident:
+            after = [paged.counter()]
+        elif before is not None:
+            after = paged.counters()
     finally:
         bar.close()
         if paged is not None:
@@ -265,7 +304,10 @@ def _run(args):
                        for k, n in enumerate(brain.output_names)) or "no external outputs"
     print(f"brain {args.brain}, device {name}: {n_steps} brain steps of {brain.steps} signaling "
           f"steps; active steps: {active}")
-    if paged is not None:
+    if args.resident:
+        for line in resident_lines(paged, n_steps, after[0] - before[0] - base):
+            print(line)
+    elif paged is not None:
         for line in cycle_lines(paged, n_steps, before, after):
             print(line)
     print(f"wrote {trains}, {figure}")

@@ -26,7 +26,7 @@ from .protocol import Protocol
 from .spec import DeviceKind, DeviceSpec
 
 __all__ = ["BrainState", "run_brain", "brain_table", "resident_config", "open_chip", "Chip",
-           "DEVICES", "RUN_CHUNK"]
+           "DEVICES", "RUN_CHUNK", "run_cycles"]
 
 #: the devices a resident brain runs on
 DEVICES = (DeviceKind.SIM, DeviceKind.VERILATOR)
@@ -209,6 +209,14 @@ class BrainState:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def run_cycles(state, n_steps):
+    """The cycles ``run_brain`` holds the chip for ``n_steps`` brain steps: each BRAIN_RUN of
+    ``RUN_CHUNK`` steps at most, its timing-model count and the cycle its acknowledge is
+    taken in (what module 0's cycle counter counts)."""
+    runs = -(-int(n_steps) // RUN_CHUNK)
+    return n_steps * state.cycles_per_step + 2 * runs
 
 
 def run_brain(brain: Brain, inputs=None, n_steps=1, channels=False, progress=None, state=None,

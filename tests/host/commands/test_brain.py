@@ -94,7 +94,27 @@ def test_run_on_verilator_pages_the_brain_and_writes_the_same_bytes(work):
     assert "gateware counted 13374 cycles in 6 brain steps (6 x 2229: as predicted)" in out
 
 
+def test_run_resident_on_verilator_writes_the_same_bytes(work):
+    """``--resident`` (``host.device.resident``): the example of one configuration resident on
+    one Verilated chip, the same trains file as the engine's; the cycles per brain step
+    printed, as module 0's STATUS counter counted them."""
+    runs = {}
+    for device, extra in (("engine", []), ("verilator", ["--resident"])):
+        rc, out, err = _call(work, ["brain", "run", "brains/trio.json", "--steps", "6", "--device",
+                                    device, "--inputs", "brains/trio.inputs.json", "--channels",
+                                    "--out", f"out-{device}", *extra])
+        assert rc == 0, err
+        runs[device] = (work / f"out-{device}" / "trains.json").read_bytes()
+    assert runs["verilator"] == runs["engine"]
+    assert ("gateware (resident, one array of 3 2x2x2 cho-song modules): 100 machine cycles per "
+            "brain step by the timing model; table 14 cycles, growth ") in out
+    assert "gateware counted 602 cycles in 6 brain steps (6 x 100 + 2 x 1 BRAIN_RUN: as predicted)" in out
+
+
 @pytest.mark.parametrize("argv, words", [
+    (["--steps", "4", "--device", "sim", "--resident"],
+     "resident mode needs every module of one configuration; this brain has 2 (the paged mode runs it)"),
+    (["--steps", "4", "--resident"], "--resident: a resident brain runs on --device sim or verilator, not engine"),
     (["--steps", "0"], "--steps must be an integer in 1..10000000"),
     (["--steps", "-3"], "--steps must be an integer"),
     (["--steps", "x"], "--steps"),
