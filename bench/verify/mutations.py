@@ -170,6 +170,21 @@ MUTANTS = [Mutant(*m) for m in [
      "    return bool(config.preset.sign_mask) and n_modules > 1\n", "    return False\n",
      "paged brain: codi-1bit modules sharing a machine signal with another module's sign masks",
      ("tests/host/device/test_brain.py",)),
+    # brain resident mode (issue 21): the connection routing on the chip
+    ("resident-wrong-source", "hdl/resident.py", "val_rd.addr.eq(source)", "val_rd.addr.eq(source + 1)",
+     "resident brain: a connection reads the next channel's value, not its source channel's"),
+    ("resident-spike-clamp-swapped", "hdl/resident.py", "kind, level, source = word[0:2], ",
+     "kind, level, source = Cat(word[1], word[0]), ",
+     "resident brain: spike connections routed as clamp ones and clamp ones as spike"),
+    ("resident-level-ignored", "hdl/resident.py", "drive.eq(Mux(value > 0, level, 0))",
+     "drive.eq(Mux(value > 0, 1, 0))", "resident brain: a spike connection drives 1, not its level"),
+    ("resident-table-off-by-one", "hdl/resident.py", "tab_rd.addr.eq(j)", "tab_rd.addr.eq(j + 1)",
+     "resident brain: each input cell routed by the next input cell's table entry"),
+    ("resident-old-values-kept", "hdl/resident.py", "m.d.sync += [table_ok.eq(~refused), fresh.eq(1)]",
+     "m.d.sync += [table_ok.eq(~refused), fresh.eq(0)]",
+     "resident brain: a new table's first step sees the last run's values, not 0"),
+    ("resident-clamp-unbounded", "hdl/resident.py", "Mux(value > cfg.drive_max, cfg.drive_max,",
+     "Mux(0, cfg.drive_max,", "resident brain: a clamp connection's value not clamped at drive_max"),
 ]]
 
 
