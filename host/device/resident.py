@@ -109,8 +109,8 @@ def open_chip(spec, design, modules):
         from .sim import SimTransport
         transport = SimTransport(design, modules=modules, resident=True)
     elif spec.kind is DeviceKind.VERILATOR:
-        from .verilator import VerilatorTransport, _load, build_library
-        transport = VerilatorTransport(_load(build_library(design, modules=modules, resident=True)))
+        from .verilator import verilator_transport
+        transport = verilator_transport(design, modules, resident=True)
     else:
         raise ConfigError(f"--device {spec.name}: a resident brain runs on "
                           f"{' or '.join(d.value for d in DEVICES)}")

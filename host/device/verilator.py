@@ -36,7 +36,8 @@ from .base import DeviceError
 from .protocol import Protocol
 from .protocol_device import ProtocolDevice
 
-__all__ = ["VerilatorDevice", "VerilatorTransport", "build_library", "verilator_version", "cache_dir"]
+__all__ = ["VerilatorDevice", "VerilatorTransport", "build_library", "verilator_version", "cache_dir",
+           "verilator_transport"]
 
 _LIBS = {}
 MAX_CYCLES = 50_000_000
@@ -309,6 +310,12 @@ class VerilatorTransport:
         if self._h is not None:
             self._lib.cbm_free(self._h)
             self._h = None
+
+
+def verilator_transport(design, modules=1, resident=False):
+    """A fresh Verilated machine (or module array, ``build_library``'s ``modules`` and
+    ``resident``) as a transport, its library built or found in the cache."""
+    return VerilatorTransport(_load(build_library(design, modules=modules, resident=resident)))
 
 
 class _ChipOwner:
