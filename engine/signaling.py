@@ -1,12 +1,21 @@
 """Compiled signaling phase: bursts of K steps with drives in and channel sums out.
 
-``SignalState`` has the same methods and semantics as ``emulator.SignalState``.  On
-construction (and on ``select``) it derives, once, every cell's fixed input weights exactly
-as the golden model does (``u(c) = sum_d w[c, d] * sig(nbr(c, d))``, ``w`` in {-1, 0, +1})
-and splits them into a dense part (the ``+1`` weights of one shift per direction, as
-``int8`` masks) and a sparse part (``-1`` weights, the wrap shifts); a whole burst, all its
-steps and the channel sums, is then one compiled call (``engine._kernels``).
+``SignalState(config, phenotype, segments, kernel="auto")`` has the same methods and
+semantics as ``emulator.SignalState`` and is one of two compiled states:
+
+- ``BitSignalState`` (``engine.bitplane``, ``kernel="bits"``): one bit a cell, 64 cells a
+  word; exact where no cell ever emits -1 (no dual axon: codi-1bit) and every starting sig
+  is 0 or 1, which ``"auto"`` checks;
+- ``ByteSignalState`` (below, ``kernel="bytes"``): one byte a cell, every preset and every
+  starting state (a phenotype written with sig -1 or -2), the reference the bit state is
+  also tested against.  On construction (and on ``select``) it derives, once, every cell's
+  fixed input weights exactly as the golden model does (``engine.weights``) and splits
+  them into a dense part (the ``+1`` weights of one shift per direction, as ``int8``
+  masks) and a sparse part (``-1`` weights, the wrap shifts); a whole burst, all its
+  steps and the channel sums, is then one compiled call (``engine._kernels``).
 """
+
+import abc
 
 import numpy as np
 
@@ -18,82 +27,22 @@ from machine.phenotype import NEURON, AXON, DENDRITE
 # ------------------------------------------------------------------------------------------
 
 from ._kernels import signal_kernel
+from .weights import term_weights
+from .bitplane import BitSignalState
 
-__all__ = ["SignalState"]
+__all__ = ["SignalState", "ByteSignalState", "BitSignalState", "KERNELS"]
+
+#: the ``kernel`` choices of ``SignalState``
+KERNELS = ("auto", "bits", "bytes")
 
 
 def _check_steps(steps):
     return check_int(steps, "burst steps", lo=0, error=InputError)
 
 
-def _pair_tables(dual_axon):
-    """``T[d][kc * K + kn]``: the weight a cell with key ``kc`` gives the sig of its
-    neighbour in direction d with key ``kn`` (key = type * 7 + min(gate, 6); any other
-    type is blank), the receiver's use of direction d times the neighbour's emission
-    toward ``opp(d)``; and ``R[kc]``: 1 where the receiver is a neuron (sign masks apply)."""
-    K = 28
-    recv = np.zeros((K, 6), np.int8)
-    emit = np.zeros((K, 6), np.int8)
-    for t in range(4):
-        for g in range(7):
-            k = t * 7 + g
-            for d in range(6):
-                own = d == g
-                opp_ax = dual_axon and d == (g ^ 1)
-                if t == AXON:
-                    recv[k, d], emit[k, d] = own, 1
-                elif t == DENDRITE:
-                    recv[k, d], emit[k, d] = not own, own
-                elif t == NEURON:
-                    recv[k, d], emit[k, d] = not (own or opp_ax), int(own) - int(opp_ax)
-    tables = [np.ascontiguousarray((recv[:, d][:, None] * emit[:, d ^ 1][None, :]).ravel())
-              for d in range(6)]
-    return tables, K
-
-
-_TABLES = {}
-
-
-def _term_weights(config, typ, gate, sign):
-    """The golden model's fixed input weights: ``[(d, delta, w)]``, ``w`` (N, B) int8.
-
-    ``w[c, b]`` is what cell c of module b takes from ``nbr(c, d) = c + delta`` (one entry
-    per shift term of the box, two for a wrapped direction); the same numbers as
-    ``emulator.SignalState``'s terms, by table look-up.
-    """
-    preset = config.preset
-    box = config.box
-    N, B = typ.shape
-    dual = bool(preset.dual_axon)
-    if dual not in _TABLES:
-        _TABLES[dual] = _pair_tables(dual)
-    tables, K = _TABLES[dual]
-    t = typ.astype(np.int64)
-    t[(t < 0) | (t > 3)] = 0
-    key = t * 7 + np.minimum(gate, 6)                              # (N, B)
-    outside = box.outside_mask()
-    terms = box.shift_terms()
-    pad = max(abs(delta) for _, delta, _ in terms)
-    key_pad = np.zeros((N + 2 * pad, B), np.int64)                 # key 0: blank
-    key_pad[pad:pad + N] = key
-    kc = key * K
-    if preset.sign_mask:
-        neuron = t == NEURON
-    out = []
-    for d, delta, mask in terms:
-        w = tables[d].take(kc + key_pad[pad + delta:pad + delta + N])
-        if mask is None:
-            w[((outside >> d) & 1) == 1] = 0
-        else:
-            w[~mask] = 0
-        if preset.sign_mask:
-            w[neuron & (((sign >> d) & 1) == 0)] *= -1
-        out.append((d, delta, w))
-    return out
-
-
-class SignalState:
-    """Signaling state of ``B`` grown modules, kept across bursts (compiled).
+class ByteSignalState:
+    """Signaling state of ``B`` grown modules, kept across bursts (compiled; one byte a
+    cell, every preset and every state).
 
     ``phenotype`` gives type and gate (and the starting acc and sig: all zero after
     growth); ``segments`` the chromosomes (only the sign masks are used, by codi-1bit).
@@ -149,7 +98,7 @@ class SignalState:
         typ = self._typ
         N, B = typ.shape
         M = N * B
-        terms = _term_weights(config, typ, self._gate_in, self._sign)
+        terms = term_weights(config, typ, self._gate_in, self._sign)
         neuron = typ == NEURON
         wire = (typ == AXON) | (typ == DENDRITE)
         neg_neuron = bool(np.isin(sig[neuron], (0, 1)).all())
@@ -300,7 +249,7 @@ class SignalState:
         """Keep only some modules (a boolean mask or index array over the batch); a module
         kept twice is copied."""
         keep = np.arange(self.n_modules)[keep]
-        new = object.__new__(SignalState)
+        new = object.__new__(ByteSignalState)
         new.__dict__.update(self.__dict__)
         new._typ = np.ascontiguousarray(self._typ[:, keep])
         new._gate = np.ascontiguousarray(self._gate[:, keep])
@@ -310,3 +259,20 @@ class SignalState:
         new._build(np.ascontiguousarray(self._sig()[:, keep]),
                    np.ascontiguousarray(self._acc_cells()[:, keep]))
         return new
+
+
+class SignalState(abc.ABC):
+    """The compiled signaling state of ``B`` grown modules: a ``BitSignalState`` where it is
+    exact (``kernel="auto"``, the default, or ``"bits"``, refused where it is not), else a
+    ``ByteSignalState`` (``"bytes"``: always)."""
+
+    def __new__(cls, config, phenotype, segments, kernel="auto"):
+        if kernel not in KERNELS:
+            raise InputError(f"kernel must be one of {', '.join(KERNELS)}, not {kernel!r}")
+        if kernel == "bits" or (kernel == "auto" and BitSignalState.applies(config, phenotype)):
+            return BitSignalState(config, phenotype, segments)
+        return ByteSignalState(config, phenotype, segments)
+
+
+SignalState.register(BitSignalState)
+SignalState.register(ByteSignalState)

@@ -1,0 +1,248 @@
+"""Bit-parallel signaling: one bit a cell, 64 cells a word, for presets whose signals are 0/1.
+
+In a preset without dual axons (codi-1bit) nothing ever emits -1, so every axon and
+dendrite signal is one bit, their rule an OR of masked neighbour bits, and the only cells
+that count are the neurons, a few percent of the box.  ``BitSignalState`` keeps each
+module's sig as a bit string (``engine._bitkernels``: the layout and the step), one
+``uint64`` mask a direction and word from the golden model's fixed input weights
+(``engine.weights``), and the neurons as a list (cell, +1/-1 weight masks, acc, drive).
+It has the methods and results of ``emulator.SignalState``; ``engine.SignalState`` picks it
+where it applies (``applies``): no dual axon and every starting sig 0 or 1.
+
+Memory: 6 mask bits, 2 sig bits and one byte of type and gate a cell, about 10 bytes a
+neuron; built ``CHUNK`` modules at a time, so the per-cell work arrays of the weights stay
+small whatever the batch.
+"""
+
+import numpy as np
+
+# --- golden-model names (kept in one block) ---------------------------------------------
+from machine import InputError, Phenotype, check_drives
+from machine.config import NeuronActivity
+from machine.checks import check_int
+from machine.phenotype import NEURON
+# ------------------------------------------------------------------------------------------
+
+from ._bitkernels import bit_kernel, POP6
+from .weights import term_weights
+
+__all__ = ["BitSignalState"]
+
+#: modules whose weights are derived at once while building
+CHUNK = 128
+
+
+def _pack(bits, L):
+    """``(B, N)`` booleans -> ``(B * L,)`` ``uint64`` words, bit ``c % 64`` of word ``c // 64``."""
+    B, N = bits.shape
+    full = np.zeros((B, L * 64), np.uint8)
+    full[:, :N] = bits
+    return np.packbits(full, axis=1, bitorder="little").view("<u8").astype(np.uint64).ravel()
+
+
+def _unpack(words, B, N, L):
+    """``(B * L,)`` words -> ``(B, N)`` ``uint8`` bits."""
+    w = np.ascontiguousarray(words[:B * L], "<u8").view(np.uint8).reshape(B, L * 8)
+    return np.unpackbits(w, axis=1, bitorder="little")[:, :N]
+
+
+class _Layout:
+    """What every module of one configuration shares: the shifts, the wrap masks, the
+    channel words and which channels each cell is counted in."""
+
+    def __init__(self, config):
+        box = config.box
+        N = config.n_cells
+        self.N, self.L = N, (N + 63) // 64
+        by_dir = {}
+        for d, delta, mask in box.shift_terms():
+            by_dir.setdefault(d, []).append((delta, mask))
+        q = np.zeros(12, np.int64)
+        r = np.zeros(12, np.uint64)
+        geo = np.zeros((6, N), bool)
+        wrapped = []
+        for d in range(6):
+            terms = by_dir[d]
+            (d0, m0), (d1, _) = terms[0], terms[-1]
+            geo[d] = True if (len(terms) == 1 or m0 is None) else m0
+            wrapped.append(len(terms) == 2)
+            q[d], r[d] = d0 // 64, d0 % 64
+            q[6 + d], r[6 + d] = d1 // 64, d1 % 64
+        self.q, self.r, self.rc = q, r, np.uint64(63) - r
+        self.wrapped = tuple(wrapped)
+        self.geo = _pack(geo, self.L).reshape(6, self.L)
+        self.pad = int(np.abs(q).max()) + 2
+        # channels: (word, mask, channel, multiplicity) entries; per cell its channels
+        C = config.n_channels
+        counts = np.zeros((N, C), np.int64)
+        for k in range(C):
+            np.add.at(counts[:, k], config.channel_indices(k), 1)
+        ent = []
+        for k in range(C):
+            for m in np.unique(counts[:, k][counts[:, k] > 0]):
+                cells = np.flatnonzero(counts[:, k] == m)
+                for j in np.unique(cells // 64):
+                    bits = cells[cells // 64 == j] % 64
+                    ent.append((j, int(np.bitwise_or.reduce(np.uint64(1) << bits.astype(np.uint64))), k, m))
+        self.chan_j = np.array([e[0] for e in ent], np.int64)
+        self.chan_mask = np.array([e[1] for e in ent], np.uint64)
+        self.chan_k = np.array([e[2] for e in ent], np.int64)
+        self.chan_mult = np.array([e[3] for e in ent], np.int64)
+        self.cell_counts = counts if config.neuron_activity is NeuronActivity.INPUT else None
+        self.inp_of_cell = np.full(N, -1, np.int64)
+        self.inp_of_cell[config.input_indices] = np.arange(config.n_inputs)
+        p = config.preset
+        self.kernel = bit_kernel(p.threshold, p.reset_below, p.acc_min, p.acc_max, self.wrapped)
+
+
+class BitSignalState:
+    """Signaling state of ``B`` grown modules, one bit a cell (see the module's doc)."""
+
+    @staticmethod
+    def applies(config, phenotype):
+        """Whether this state is exact for these modules: no dual axon (no -1 ever
+        emitted, no -1 weight on an axon or dendrite) and every sig 0 or 1."""
+        sig = phenotype.sig
+        return (not config.preset.dual_axon) and bool(((sig == 0) | (sig == 1)).all())
+
+    def __init__(self, config, phenotype, segments):
+        if not self.applies(config, phenotype):
+            raise InputError("the bit-parallel signaling state needs a preset without dual "
+                             "axons and every sig 0 or 1")
+        self.config = config
+        lay = self._lay = _Layout(config)
+        typ, gate = phenotype.type, phenotype.gate
+        B, N = typ.shape
+        seg = np.atleast_2d(segments)
+        L = lay.L
+        self._tg = (typ | (gate << 2)).astype(np.uint8)                   # (B, N)
+        W = np.zeros((6, B * L), np.uint64)
+        parts = []
+        for b0 in range(0, B, CHUNK):
+            b1 = min(B, b0 + CHUNK)
+            t = np.ascontiguousarray(typ[b0:b1].T)
+            g = np.ascontiguousarray(gate[b0:b1].T).astype(np.int64)
+            sign = ((np.ascontiguousarray(seg[b0:b1].T) >> 7) & 0x3F).astype(np.int64) \
+                if config.preset.sign_mask else None
+            neuron = t == NEURON                                          # (N, b)
+            wn = np.zeros(neuron.shape + (6,), np.int8)
+            for d, _, w in term_weights(config, t, g, sign):
+                bits = (w != 0) & ~neuron
+                W[d, b0 * L:b1 * L] |= _pack(bits.T, L)
+                wn[..., d] += w
+            mod, cell = np.nonzero(neuron.T)                             # module-major
+            w6 = wn[cell, mod] if cell.size else np.zeros((0, 6), np.int8)
+            bitv = (1 << np.arange(6))
+            parts.append((mod + b0, cell, ((w6 > 0) * bitv).sum(1), ((w6 < 0) * bitv).sum(1)))
+        self._W = W
+        mod = np.concatenate([p[0] for p in parts] + [np.zeros(0, np.int64)])
+        cell = np.concatenate([p[1] for p in parts] + [np.zeros(0, np.int64)])
+        self._nmod = mod.astype(np.int32)
+        self._ncell = cell.astype(np.int32)
+        self._npos = np.concatenate([p[2] for p in parts] + [np.zeros(0, np.int64)]).astype(np.uint8)
+        self._nneg = np.concatenate([p[3] for p in parts] + [np.zeros(0, np.int64)]).astype(np.uint8)
+        self._nacc = np.ascontiguousarray(phenotype.acc[mod, cell], np.int8)
+        self._ndrv = np.zeros(mod.size, np.int16)
+        self._bufs = np.zeros((2, 2 * lay.pad + B * L), np.uint64)
+        self._bufs[0, lay.pad:lay.pad + B * L] = _pack(phenotype.sig == 1, L)
+        self._cur = 0
+        self.steps = 0
+        self._index()
+
+    def _index(self):
+        """Per-module neuron ranges, the driven neurons and the input-counting entries."""
+        lay, B = self._lay, self.n_modules
+        self._nptr = np.searchsorted(self._nmod, np.arange(B + 1)).astype(np.int64)
+        inp = lay.inp_of_cell[self._ncell] if self._ncell.size else np.zeros(0, np.int64)
+        self._drv_neuron = np.flatnonzero(inp >= 0)
+        self._drv_src = (self._nmod[self._drv_neuron].astype(np.int64) * self.config.n_inputs
+                         + inp[self._drv_neuron])
+        if lay.cell_counts is not None and self._ncell.size:
+            cc = lay.cell_counts[self._ncell]                              # (K, C)
+            k, ch = np.nonzero(cc)
+            self._cin_ptr = np.searchsorted(k, np.arange(self._ncell.size + 1)).astype(np.int64)
+            self._cin_ch, self._cin_mult = ch.astype(np.int64), cc[k, ch].astype(np.int64)
+        else:
+            self._cin_ptr = np.zeros(self._ncell.size + 1, np.int64)
+            self._cin_ch = self._cin_mult = np.zeros(0, np.int64)
+
+    @property
+    def n_modules(self):
+        return self._tg.shape[0]
+
+    def nbytes(self):
+        """Bytes held by the state's arrays (masks, sig rows, type and gate, neurons)."""
+        arrays = (self._W, self._bufs, self._tg, self._nmod, self._ncell, self._npos,
+                  self._nneg, self._nacc, self._ndrv, self._nptr, self._drv_neuron,
+                  self._drv_src, self._cin_ptr, self._cin_ch, self._cin_mult)
+        return int(sum(a.nbytes for a in arrays))
+
+    # ------------------------------------------------------------------------------------
+    def _run(self, steps, out):
+        lay = self._lay
+        vbuf = np.zeros((6, lay.L), np.uint64)
+        self._cur = lay.kernel(self._bufs, self._cur, lay.pad, lay.L, lay.q, lay.r, lay.rc,
+                               lay.geo, self._W, self._ncell, self._npos, self._nneg,
+                               self._nacc, self._ndrv, self._nptr, self._cin_ptr, self._cin_ch,
+                               self._cin_mult, lay.chan_j, lay.chan_mask, lay.chan_k,
+                               lay.chan_mult, POP6, vbuf, out, steps)
+        self.steps += steps
+
+    def _sig(self):
+        """Current sig, ``(B, N)`` ``int8``."""
+        lay = self._lay
+        row = self._bufs[self._cur, lay.pad:]
+        return _unpack(row, self.n_modules, lay.N, lay.L).view(np.int8)
+
+    def set_drives(self, drives):
+        """Drives for the following steps: ``(B, n_inputs)`` integers in 0..drive_max."""
+        d = check_drives(self.config, drives, self.n_modules)
+        self._ndrv[self._drv_neuron] = np.ascontiguousarray(d).ravel()[self._drv_src]
+
+    def step(self):
+        """One signaling step of every module; returns the new ``(N, B)`` sig."""
+        self._run(1, np.zeros((self.n_modules, self.config.n_channels), np.int64))
+        return np.ascontiguousarray(self._sig().T)
+
+    def burst(self, drives, steps):
+        """Run ``steps`` steps with the given drives; returns channel sums ``(B, n_channels)``."""
+        steps = check_int(steps, "burst steps", lo=0, error=InputError)
+        self.set_drives(drives)
+        out = np.zeros((self.n_modules, self.config.n_channels), np.int64)
+        if steps:
+            self._run(int(steps), out)
+        return out
+
+    def burst_parts(self):
+        """None: the fused robot loop (``host.robot.fused``) runs the byte kernel only."""
+        return None
+
+    def phenotype(self) -> Phenotype:
+        """The current state of all modules (type, gate, acc, sig)."""
+        B, N = self._tg.shape
+        acc = np.zeros((B, N), np.int8)
+        acc[self._nmod, self._ncell] = self._nacc
+        return Phenotype((self._tg & 3).astype(np.uint8), (self._tg >> 2).astype(np.uint8),
+                         acc, self._sig().copy())
+
+    def select(self, keep):
+        """Keep only some modules (a boolean mask or index array over the batch); a module
+        kept twice is copied."""
+        keep = np.arange(self.n_modules)[keep]
+        L, pad = self._lay.L, self._lay.pad
+        new = object.__new__(BitSignalState)
+        new.__dict__.update(self.__dict__)
+        words = (keep[:, None] * L + np.arange(L)[None, :]).ravel()
+        new._tg = np.ascontiguousarray(self._tg[keep])
+        new._W = np.ascontiguousarray(self._W[:, words])
+        new._bufs = np.zeros((2, 2 * pad + keep.size * L), np.uint64)
+        new._bufs[0, pad:pad + keep.size * L] = self._bufs[self._cur, pad + words]
+        new._cur = 0
+        counts = np.diff(self._nptr)[keep]
+        sel = np.concatenate([np.arange(self._nptr[m], self._nptr[m + 1]) for m in keep]
+                             + [np.zeros(0, np.int64)]).astype(np.int64)
+        new._nmod = np.repeat(np.arange(keep.size), counts).astype(np.int32)
+        for name in ("_ncell", "_npos", "_nneg", "_nacc", "_ndrv"):
+            setattr(new, name, np.ascontiguousarray(getattr(self, name)[sel]))
+        new._index()
+        return new
