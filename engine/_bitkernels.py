@@ -41,7 +41,7 @@ _ONE = np.uint64(1)
 _M1 = np.uint64(0x5555555555555555)
 _M2 = np.uint64(0x3333333333333333)
 _M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
-_S1, _S2, _S4, _S8, _S16, _S32 = (np.uint64(v) for v in (1, 2, 4, 8, 16, 32))
+_S1, _S2, _D3, _S4, _D5, _S8, _S16, _S32 = (np.uint64(v) for v in (1, 2, 3, 4, 5, 8, 16, 32))
 _LOW7 = np.uint64(0x7F)
 
 _kernels = {}
@@ -161,24 +161,34 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped):
                 W2 = W[5, wb:wb + L]
                 for j in range(L):
                     nw[j] |= (V3[j] & W0[j]) | (V4[j] & W1[j]) | (V5[j] & W2[j])
+                # neurons, in cell order: a word's six neighbour words loaded once, its
+                # fire bits gathered and ORed in once
+                jl = -1
+                fw = np.uint64(0)
+                x0 = x1 = x2 = x3 = x4 = x5 = np.uint64(0)
                 for k in range(nptr[b], nptr[b + 1]):
                     c = np.int64(ncell[k])
                     j = c >> 6
+                    if j != jl:
+                        if jl >= 0:
+                            nw[jl] |= fw
+                        fw = np.uint64(0)
+                        jl = j
+                        x0, x1, x2, x3, x4, x5 = V0[j], V1[j], V2[j], V3[j], V4[j], V5[j]
                     bb = np.uint64(c & 63)
-                    x = (((V0[j] >> bb) & _ONE) | (((V1[j] >> bb) & _ONE) << _S1)
-                         | (((V2[j] >> bb) & _ONE) << _S2) | (((V3[j] >> bb) & _ONE) << np.uint64(3))
-                         | (((V4[j] >> bb) & _ONE) << _S4) | (((V5[j] >> bb) & _ONE) << np.uint64(5)))
+                    x = (((x0 >> bb) & _ONE) | (((x1 >> bb) & _ONE) << _S1)
+                         | (((x2 >> bb) & _ONE) << _S2) | (((x3 >> bb) & _ONE) << _D3)
+                         | (((x4 >> bb) & _ONE) << _S4) | (((x5 >> bb) & _ONE) << _D5))
                     xi = np.int64(x)
                     s = pop6[xi & npos[k]] - pop6[xi & nneg[k]]
                     a = min(max(np.int64(nacc[k]) + s + np.int64(ndrv[k]), AMIN), AMAX)
-                    f = a > THR
-                    if f or a < RESET:
-                        a = 0
-                    nacc[k] = a
-                    if f:
-                        new[o + j] |= _ONE << bb
+                    f = np.int64(a > THR)                  # branch-free: firing is erratic
+                    nacc[k] = a * (np.int64(a >= RESET) & (1 - f))
+                    fw |= np.uint64(f) << bb
                     for e in range(cin_ptr[k], cin_ptr[k + 1]):
-                        out[b, cin_ch[e]] += cin_mult[e] * (s - np.int64(f))
+                        out[b, cin_ch[e]] += cin_mult[e] * (s - f)
+                if jl >= 0:
+                    nw[jl] |= fw
                 for e in range(nce):
                     out[b, chan_k[e]] += chan_mult[e] * _popcount(new[o + chan_j[e]] & chan_mask[e])
             cur = 1 - cur
