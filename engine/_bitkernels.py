@@ -30,6 +30,8 @@ code in Python (numpy ``uint64`` scalars: no operation here overflows or shifts 
 
 import numpy as np
 
+from numba import prange
+
 from .jit import njit
 
 __all__ = ["bit_kernel", "POP6"]
@@ -47,11 +49,12 @@ _LOW7 = np.uint64(0x7F)
 _kernels = {}
 
 
-def bit_kernel(threshold, reset_below, acc_min, acc_max, wrapped):
+def bit_kernel(threshold, reset_below, acc_min, acc_max, wrapped, parallel=False):
     """The burst kernel for one set of neuron numbers and wrapped directions (six bools:
-    direction d has a second shift across a wrapped boundary)."""
+    direction d has a second shift across a wrapped boundary); ``parallel``: the module
+    ranges of ``vbuf``'s first axis run on numba's threads (never inside a worker pool)."""
     key = (int(threshold), int(reset_below), int(acc_min), int(acc_max),
-           tuple(bool(w) for w in wrapped))
+           tuple(bool(w) for w in wrapped), bool(parallel))
     k = _kernels.get(key)
     if k is None:
         k = _kernels[key] = _make_bit_kernel(*key)
@@ -90,11 +93,11 @@ def _wrapped_values(V, a, b, g, r, rc, s, e, L):
         V[j] = (_shifted(a, j, r, rc) & g[j]) | (_shifted(b, j, s, e) & ~g[j])
 
 
-def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped):
+def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, PARALLEL):
     THR, RESET, AMIN, AMAX = (np.int64(v) for v in (THR_, RESET_, AMIN_, AMAX_))
     WR0, WR1, WR2, WR3, WR4, WR5 = wrapped
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, parallel=PARALLEL)
     def bit_burst(bufs, cur, pad, L, q, r, rc, geo, W, ncell, npos, nneg, nacc, ndrv, nptr,
                   cin_ptr, cin_ch, cin_mult, chan_j, chan_mask, chan_k, chan_mult, pop6, vbuf,
                   out, steps):
@@ -105,7 +108,8 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped):
         ``W (6, B * L)``; neurons ``ncell`` (cell in its module), ``npos``/``nneg`` (6-bit
         weight masks), ``nacc`` (updated in place), ``ndrv``, ``nptr (B + 1)`` (each
         module's first neuron); ``cin_*``: per neuron (``cin_ptr``) the channels that count
-        its input; ``chan_*``: the channel words of a module; ``vbuf (6, L)`` scratch;
+        its input; ``chan_*``: the channel words of a module; ``vbuf (chunks, 6, L)`` scratch, one
+        per range of modules;
         ``out (B, channels)`` receives the channel sums (added).
         """
         B = nptr.shape[0] - 1
@@ -116,81 +120,84 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped):
         c0, c1, c2, c3, c4, c5 = rc[0], rc[1], rc[2], rc[3], rc[4], rc[5]
         e0, e1, e2, e3, e4, e5 = rc[6], rc[7], rc[8], rc[9], rc[10], rc[11]
         g0, g1, g2, g3, g4, g5 = geo[0], geo[1], geo[2], geo[3], geo[4], geo[5]
-        V0, V1, V2, V3, V4, V5 = vbuf[0], vbuf[1], vbuf[2], vbuf[3], vbuf[4], vbuf[5]
         nce = chan_j.shape[0]
+        nchunk = vbuf.shape[0]
         for _ in range(steps):
             prev = bufs[cur]
             new = bufs[1 - cur]
-            for b in range(B):
-                o = pad + b * L
-                # the neighbour values of each direction (a loop each, few arrays a loop,
-                # non-negative indices: the loops vectorise), then the OR of the masked ones
-                if WR0:
-                    _wrapped_values(V0, prev[o + q0:], prev[o + p0:], g0, r0, c0, s0, e0, L)
-                else:
-                    _values(V0, prev[o + q0:], r0, c0, L)
-                if WR1:
-                    _wrapped_values(V1, prev[o + q1:], prev[o + p1:], g1, r1, c1, s1, e1, L)
-                else:
-                    _values(V1, prev[o + q1:], r1, c1, L)
-                if WR2:
-                    _wrapped_values(V2, prev[o + q2:], prev[o + p2:], g2, r2, c2, s2, e2, L)
-                else:
-                    _values(V2, prev[o + q2:], r2, c2, L)
-                if WR3:
-                    _wrapped_values(V3, prev[o + q3:], prev[o + p3:], g3, r3, c3, s3, e3, L)
-                else:
-                    _values(V3, prev[o + q3:], r3, c3, L)
-                if WR4:
-                    _wrapped_values(V4, prev[o + q4:], prev[o + p4:], g4, r4, c4, s4, e4, L)
-                else:
-                    _values(V4, prev[o + q4:], r4, c4, L)
-                if WR5:
-                    _wrapped_values(V5, prev[o + q5:], prev[o + p5:], g5, r5, c5, s5, e5, L)
-                else:
-                    _values(V5, prev[o + q5:], r5, c5, L)
-                nw = new[o:o + L]
-                wb = b * L
-                W0 = W[0, wb:wb + L]
-                W1 = W[1, wb:wb + L]
-                W2 = W[2, wb:wb + L]
-                for j in range(L):
-                    nw[j] = (V0[j] & W0[j]) | (V1[j] & W1[j]) | (V2[j] & W2[j])
-                W0 = W[3, wb:wb + L]
-                W1 = W[4, wb:wb + L]
-                W2 = W[5, wb:wb + L]
-                for j in range(L):
-                    nw[j] |= (V3[j] & W0[j]) | (V4[j] & W1[j]) | (V5[j] & W2[j])
-                # neurons, in cell order: a word's six neighbour words loaded once, its
-                # fire bits gathered and ORed in once
-                jl = -1
-                fw = np.uint64(0)
-                x0 = x1 = x2 = x3 = x4 = x5 = np.uint64(0)
-                for k in range(nptr[b], nptr[b + 1]):
-                    c = np.int64(ncell[k])
-                    j = c >> 6
-                    if j != jl:
-                        if jl >= 0:
-                            nw[jl] |= fw
-                        fw = np.uint64(0)
-                        jl = j
-                        x0, x1, x2, x3, x4, x5 = V0[j], V1[j], V2[j], V3[j], V4[j], V5[j]
-                    bb = np.uint64(c & 63)
-                    x = (((x0 >> bb) & _ONE) | (((x1 >> bb) & _ONE) << _S1)
-                         | (((x2 >> bb) & _ONE) << _S2) | (((x3 >> bb) & _ONE) << _D3)
-                         | (((x4 >> bb) & _ONE) << _S4) | (((x5 >> bb) & _ONE) << _D5))
-                    xi = np.int64(x)
-                    s = pop6[xi & npos[k]] - pop6[xi & nneg[k]]
-                    a = min(max(np.int64(nacc[k]) + s + np.int64(ndrv[k]), AMIN), AMAX)
-                    f = np.int64(a > THR)                  # branch-free: firing is erratic
-                    nacc[k] = a * (np.int64(a >= RESET) & (1 - f))
-                    fw |= np.uint64(f) << bb
-                    for e in range(cin_ptr[k], cin_ptr[k + 1]):
-                        out[b, cin_ch[e]] += cin_mult[e] * (s - f)
-                if jl >= 0:
-                    nw[jl] |= fw
-                for e in range(nce):
-                    out[b, chan_k[e]] += chan_mult[e] * _popcount(new[o + chan_j[e]] & chan_mask[e])
+            for ci in prange(nchunk):              # module ranges (threads if parallel)
+                V0, V1, V2 = vbuf[ci, 0], vbuf[ci, 1], vbuf[ci, 2]
+                V3, V4, V5 = vbuf[ci, 3], vbuf[ci, 4], vbuf[ci, 5]
+                for b in range(ci * B // nchunk, (ci + 1) * B // nchunk):
+                    o = pad + b * L
+                    # the neighbour values of each direction (a loop each, few arrays a loop,
+                    # non-negative indices: the loops vectorise), then the OR of the masked ones
+                    if WR0:
+                        _wrapped_values(V0, prev[o + q0:], prev[o + p0:], g0, r0, c0, s0, e0, L)
+                    else:
+                        _values(V0, prev[o + q0:], r0, c0, L)
+                    if WR1:
+                        _wrapped_values(V1, prev[o + q1:], prev[o + p1:], g1, r1, c1, s1, e1, L)
+                    else:
+                        _values(V1, prev[o + q1:], r1, c1, L)
+                    if WR2:
+                        _wrapped_values(V2, prev[o + q2:], prev[o + p2:], g2, r2, c2, s2, e2, L)
+                    else:
+                        _values(V2, prev[o + q2:], r2, c2, L)
+                    if WR3:
+                        _wrapped_values(V3, prev[o + q3:], prev[o + p3:], g3, r3, c3, s3, e3, L)
+                    else:
+                        _values(V3, prev[o + q3:], r3, c3, L)
+                    if WR4:
+                        _wrapped_values(V4, prev[o + q4:], prev[o + p4:], g4, r4, c4, s4, e4, L)
+                    else:
+                        _values(V4, prev[o + q4:], r4, c4, L)
+                    if WR5:
+                        _wrapped_values(V5, prev[o + q5:], prev[o + p5:], g5, r5, c5, s5, e5, L)
+                    else:
+                        _values(V5, prev[o + q5:], r5, c5, L)
+                    nw = new[o:o + L]
+                    wb = b * L
+                    W0 = W[0, wb:wb + L]
+                    W1 = W[1, wb:wb + L]
+                    W2 = W[2, wb:wb + L]
+                    for j in range(L):
+                        nw[j] = (V0[j] & W0[j]) | (V1[j] & W1[j]) | (V2[j] & W2[j])
+                    W0 = W[3, wb:wb + L]
+                    W1 = W[4, wb:wb + L]
+                    W2 = W[5, wb:wb + L]
+                    for j in range(L):
+                        nw[j] |= (V3[j] & W0[j]) | (V4[j] & W1[j]) | (V5[j] & W2[j])
+                    # neurons, in cell order: a word's six neighbour words loaded once, its
+                    # fire bits gathered and ORed in once
+                    jl = -1
+                    fw = np.uint64(0)
+                    x0 = x1 = x2 = x3 = x4 = x5 = np.uint64(0)
+                    for k in range(nptr[b], nptr[b + 1]):
+                        c = np.int64(ncell[k])
+                        j = c >> 6
+                        if j != jl:
+                            if jl >= 0:
+                                nw[jl] |= fw
+                            fw = np.uint64(0)
+                            jl = j
+                            x0, x1, x2, x3, x4, x5 = V0[j], V1[j], V2[j], V3[j], V4[j], V5[j]
+                        bb = np.uint64(c & 63)
+                        x = (((x0 >> bb) & _ONE) | (((x1 >> bb) & _ONE) << _S1)
+                             | (((x2 >> bb) & _ONE) << _S2) | (((x3 >> bb) & _ONE) << _D3)
+                             | (((x4 >> bb) & _ONE) << _S4) | (((x5 >> bb) & _ONE) << _D5))
+                        xi = np.int64(x)
+                        s = pop6[xi & npos[k]] - pop6[xi & nneg[k]]
+                        a = min(max(np.int64(nacc[k]) + s + np.int64(ndrv[k]), AMIN), AMAX)
+                        f = np.int64(a > THR)                  # branch-free: firing is erratic
+                        nacc[k] = a * (np.int64(a >= RESET) & (1 - f))
+                        fw |= np.uint64(f) << bb
+                        for e in range(cin_ptr[k], cin_ptr[k + 1]):
+                            out[b, cin_ch[e]] += cin_mult[e] * (s - f)
+                    if jl >= 0:
+                        nw[jl] |= fw
+                    for e in range(nce):
+                        out[b, chan_k[e]] += chan_mult[e] * _popcount(new[o + chan_j[e]] & chan_mask[e])
             cur = 1 - cur
         return cur
 

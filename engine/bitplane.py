@@ -30,6 +30,8 @@ __all__ = ["BitSignalState"]
 
 #: modules whose weights are derived at once while building
 CHUNK = 128
+#: module ranges a thread of a parallel state (so that a slow range does not hold the rest)
+RANGES_PER_THREAD = 4
 
 
 def _pack(bits, L):
@@ -83,7 +85,8 @@ class _Layout:
                 cells = np.flatnonzero(counts[:, k] == m)
                 for j in np.unique(cells // 64):
                     bits = cells[cells // 64 == j] % 64
-                    ent.append((j, int(np.bitwise_or.reduce(np.uint64(1) << bits.astype(np.uint64))), k, m))
+                    mask = np.bitwise_or.reduce(np.uint64(1) << bits.astype(np.uint64))
+                    ent.append((j, int(mask), k, m))
         self.chan_j = np.array([e[0] for e in ent], np.int64)
         self.chan_mask = np.array([e[1] for e in ent], np.uint64)
         self.chan_k = np.array([e[2] for e in ent], np.int64)
@@ -92,7 +95,8 @@ class _Layout:
         self.inp_of_cell = np.full(N, -1, np.int64)
         self.inp_of_cell[config.input_indices] = np.arange(config.n_inputs)
         p = config.preset
-        self.kernel = bit_kernel(p.threshold, p.reset_below, p.acc_min, p.acc_max, self.wrapped)
+        numbers = (p.threshold, p.reset_below, p.acc_min, p.acc_max, self.wrapped)
+        self.kernels = (bit_kernel(*numbers), bit_kernel(*numbers, parallel=True))
 
 
 class BitSignalState:
@@ -105,11 +109,12 @@ class BitSignalState:
         sig = phenotype.sig
         return (not config.preset.dual_axon) and bool(((sig == 0) | (sig == 1)).all())
 
-    def __init__(self, config, phenotype, segments):
+    def __init__(self, config, phenotype, segments, parallel=False):
         if not self.applies(config, phenotype):
             raise InputError("the bit-parallel signaling state needs a preset without dual "
                              "axons and every sig 0 or 1")
         self.config = config
+        self.parallel = bool(parallel)
         lay = self._lay = _Layout(config)
         typ, gate = phenotype.type, phenotype.gate
         B, N = typ.shape
@@ -139,8 +144,9 @@ class BitSignalState:
         cell = np.concatenate([p[1] for p in parts] + [np.zeros(0, np.int64)])
         self._nmod = mod.astype(np.int32)
         self._ncell = cell.astype(np.int32)
-        self._npos = np.concatenate([p[2] for p in parts] + [np.zeros(0, np.int64)]).astype(np.uint8)
-        self._nneg = np.concatenate([p[3] for p in parts] + [np.zeros(0, np.int64)]).astype(np.uint8)
+        none = [np.zeros(0, np.int64)]
+        self._npos = np.concatenate([p[2] for p in parts] + none).astype(np.uint8)
+        self._nneg = np.concatenate([p[3] for p in parts] + none).astype(np.uint8)
         self._nacc = np.ascontiguousarray(phenotype.acc[mod, cell], np.int8)
         self._ndrv = np.zeros(mod.size, np.int16)
         self._bufs = np.zeros((2, 2 * lay.pad + B * L), np.uint64)
@@ -180,8 +186,13 @@ class BitSignalState:
     # ------------------------------------------------------------------------------------
     def _run(self, steps, out):
         lay = self._lay
-        vbuf = np.zeros((6, lay.L), np.uint64)
-        self._cur = lay.kernel(self._bufs, self._cur, lay.pad, lay.L, lay.q, lay.r, lay.rc,
+        if self.parallel:
+            import numba
+            ranges = max(1, min(self.n_modules, RANGES_PER_THREAD * numba.get_num_threads()))
+        else:
+            ranges = 1
+        vbuf = np.zeros((ranges, 6, lay.L), np.uint64)
+        self._cur = lay.kernels[self.parallel](self._bufs, self._cur, lay.pad, lay.L, lay.q, lay.r, lay.rc,
                                lay.geo, self._W, self._ncell, self._npos, self._nneg,
                                self._nacc, self._ndrv, self._nptr, self._cin_ptr, self._cin_ch,
                                self._cin_mult, lay.chan_j, lay.chan_mask, lay.chan_k,
@@ -224,6 +235,34 @@ class BitSignalState:
         acc[self._nmod, self._ncell] = self._nacc
         return Phenotype((self._tg & 3).astype(np.uint8), (self._tg >> 2).astype(np.uint8),
                          acc, self._sig().copy())
+
+    def grown_phenotype(self, keep):
+        """The kept modules' type and gate with acc and sig 0: the phenotype growth left
+        (signaling never changes type or gate)."""
+        tg = self._tg[np.arange(self.n_modules)[keep]]
+        zeros = np.zeros(tg.shape, np.int8)
+        return Phenotype((tg & 3).astype(np.uint8), (tg >> 2).astype(np.uint8), zeros, zeros.copy())
+
+    @classmethod
+    def concat(cls, states):
+        """One state of the modules of ``states`` (of one configuration), in order."""
+        first = states[0]
+        pad = first._lay.pad
+        new = object.__new__(cls)
+        new.__dict__.update(first.__dict__)
+        new._tg = np.concatenate([s._tg for s in states])
+        new._W = np.concatenate([s._W for s in states], axis=1)
+        rows = [s._bufs[s._cur, pad:s._bufs.shape[1] - pad] for s in states]
+        new._bufs = np.zeros((2, 2 * pad + sum(r.size for r in rows)), np.uint64)
+        new._bufs[0, pad:new._bufs.shape[1] - pad] = np.concatenate(rows)
+        new._cur = 0
+        offs = np.cumsum([0] + [s.n_modules for s in states])
+        new._nmod = np.concatenate([s._nmod + np.int32(o) for s, o in zip(states, offs)])
+        for name in ("_ncell", "_npos", "_nneg", "_nacc", "_ndrv"):
+            setattr(new, name, np.concatenate([getattr(s, name) for s in states]))
+        new.steps = first.steps
+        new._index()
+        return new
 
     def select(self, keep):
         """Keep only some modules (a boolean mask or index array over the batch); a module

@@ -1,9 +1,11 @@
 """A brain on the compiled engine: modules of one configuration grown and signaled as one batch.
 
 The same results as ``emulator.brain``, bit for bit (tested).  Modules whose configurations
-are equal form a group; each group is one ``engine.grow`` and one ``engine.SignalState`` of
-``B`` modules, so a brain step is one compiled burst per group.  The drives are gathered
-for every connection at once from the flat vector of the previous step's channel values.
+are equal form a group; each group is grown (``engine.grow``) and held as one
+``engine.SignalState`` of ``B`` modules (the bit-parallel state where it applies, its
+module ranges on numba's threads), so a brain step is one compiled burst per group.  The
+drives are gathered for every connection at once from the flat vector of the previous
+step's channel values.
 """
 
 import numpy as np
@@ -13,26 +15,51 @@ from machine.phenotype import Phenotype
 from machine.results import GrowthResult
 
 from .growth import grow
+from .bitplane import BitSignalState
 from .signaling import SignalState
 
 __all__ = ["BrainState", "run_brain", "config_groups"]
 
 
+#: modules grown (and their signaling state built) at once, so that growth's work arrays
+#: (a byte or more a cell) stay small beside the bit state of a big brain
+GROW_CHUNK = 512
+
+
 class _Group:
-    """One batch: the modules of one configuration, and where their drives come from."""
+    """One batch: the modules of one configuration, and where their drives come from.
+
+    Where the bit-parallel state applies (``engine.bitplane``: codi-1bit) the modules grow
+    ``GROW_CHUNK`` at a time into one state on numba's threads, and growth keeps only its
+    ticks: the grown phenotype is the state's type and gate (signaling never changes them)
+    with acc and sig 0.  Otherwise one growth and one byte state, as before.
+    """
 
     def __init__(self, brain, config, members, growth=None):
         self.config = config
         self.members = np.array(members, np.int64)
-        segs = np.stack([brain.modules[m].segments for m in members])
-        if growth is None:
-            self.growth = grow(config, segs)
+        if growth is None and not config.preset.dual_axon:
+            parts, ticks, stable = [], [], []
+            for k in range(0, len(members), GROW_CHUNK):
+                segs = np.stack([brain.modules[m].segments for m in members[k:k + GROW_CHUNK]])
+                res = grow(config, segs)
+                parts.append(BitSignalState(config, res.phenotype, segs, parallel=True))
+                ticks.append(res.ticks)
+                stable.append(res.stable)
+            self.state = parts[0] if len(parts) == 1 else BitSignalState.concat(parts)
+            self.ticks, self.stable = np.concatenate(ticks), np.concatenate(stable)
+            self._grown = None
         else:
-            parts = [growth[m] for m in members]
-            self.growth = GrowthResult(Phenotype.concat([g.phenotype for g in parts]),
-                                       np.concatenate([g.ticks for g in parts]),
-                                       np.concatenate([g.stable for g in parts]))
-        self.state = SignalState(config, self.growth.phenotype, segs)
+            segs = np.stack([brain.modules[m].segments for m in members])
+            if growth is None:
+                res = grow(config, segs)
+            else:
+                parts = [growth[m] for m in members]
+                res = GrowthResult(Phenotype.concat([g.phenotype for g in parts]),
+                                   np.concatenate([g.ticks for g in parts]),
+                                   np.concatenate([g.stable for g in parts]))
+            self.ticks, self.stable, self._grown = res.ticks, res.stable, res.phenotype
+            self.state = SignalState(config, res.phenotype, segs, parallel=True)
         row = {m: b for b, m in enumerate(members)}
         conns = [c for c in brain.connections if c.target in row]
         self.c_row = np.array([row[c.target] for c in conns], np.int64)
@@ -46,6 +73,11 @@ class _Group:
         self.out_idx = np.array([[brain.channel_offsets[m] + k for k in range(C)] for m in members],
                                 np.int64).reshape(len(members), C)
         self.drives = np.zeros((len(members), config.n_inputs), np.int16)
+
+    def growth_of(self, b):
+        """Module ``b``'s ``GrowthResult`` (of one module)."""
+        ph = self._grown.select([b]) if self._grown is not None else self.state.grown_phenotype([b])
+        return GrowthResult(ph, self.ticks[b:b + 1].copy(), self.stable[b:b + 1].copy())
 
     def burst(self, values, external, steps):
         d = self.drives
@@ -75,7 +107,7 @@ class BrainState:
         out = [None] * len(self.brain.modules)
         for g in self.groups:
             for b, m in enumerate(g.members):
-                out[m] = g.growth.select([b])
+                out[m] = g.growth_of(b)
         return out
 
     def step(self, external):

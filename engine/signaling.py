@@ -264,13 +264,15 @@ class ByteSignalState:
 class SignalState(abc.ABC):
     """The compiled signaling state of ``B`` grown modules: a ``BitSignalState`` where it is
     exact (``kernel="auto"``, the default, or ``"bits"``, refused where it is not), else a
-    ``ByteSignalState`` (``"bytes"``: always)."""
+    ``ByteSignalState`` (``"bytes"``: always).  ``parallel=True`` lets the bit kernel run
+    ranges of modules on numba's threads (a big batch in one process, ``engine.brain``;
+    never inside a worker pool); the byte kernel is one thread."""
 
-    def __new__(cls, config, phenotype, segments, kernel="auto"):
+    def __new__(cls, config, phenotype, segments, kernel="auto", parallel=False):
         if kernel not in KERNELS:
             raise InputError(f"kernel must be one of {', '.join(KERNELS)}, not {kernel!r}")
         if kernel == "bits" or (kernel == "auto" and BitSignalState.applies(config, phenotype)):
-            return BitSignalState(config, phenotype, segments)
+            return BitSignalState(config, phenotype, segments, parallel=parallel)
         return ByteSignalState(config, phenotype, segments)
 
 

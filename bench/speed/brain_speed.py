@@ -39,6 +39,8 @@ from machine.config import face_centre_io  # noqa: E402
 CBM_STEPS_PER_S = 300
 CBM_UPDATES_PER_S = 1.3e11
 CBM_MODULES = 32768
+#: chromosomes drawn at once (the generator holds 48 bytes a cell while drawing)
+CHROMOSOME_CHUNK = 256
 
 
 def _rss_bytes():
@@ -58,8 +60,11 @@ def random_brain(size, preset, modules, fan_in, steps, seed):
     inputs, channels, names = face_centre_io(size)
     cfg = MachineConfig(size, preset, input_cells=inputs[:fan_in], channels=channels,
                         channel_names=names)
-    segs = random_chromosomes(cfg, modules, seed)
-    mods = [BrainModule(f"m{m}", cfg, segs[m]) for m in range(modules)]
+    mods = []
+    for k in range(0, modules, CHROMOSOME_CHUNK):          # chunks: the generator's floats
+        segs = random_chromosomes(cfg, min(CHROMOSOME_CHUNK, modules - k),
+                                  np.random.default_rng([seed, k]))
+        mods += [BrainModule(f"m{k + m}", cfg, segs[m]) for m in range(segs.shape[0])]
     conns = [Connection(int(rng.integers(modules)), int(rng.integers(cfg.n_channels)), m, i)
              for m in range(modules) for i in range(cfg.n_inputs) if (m, i) != (0, 0)]
     return Brain(mods, conns, [ExternalInput("x", ((0, 0),))], [ExternalOutput("y", 0, 0)],
@@ -67,13 +72,15 @@ def random_brain(size, preset, modules, fan_in, steps, seed):
 
 
 def measure(size, preset, modules, fan_in, steps, brain_steps, seed):
+    import numba
     import engine.brain as eb
 
     rss0 = _rss_bytes()
     brain = random_brain(size, preset, modules, fan_in, steps, seed)
     dt_grow, state = benchlib.timed(eb.BrainState, brain)
     rss1 = _rss_bytes()
-    ticks = sum(int(np.asarray(g.growth.ticks).sum()) for g in state.groups)
+    ticks = sum(int(np.asarray(g.ticks).sum()) for g in state.groups)
+    state_bytes = sum(g.state.nbytes() for g in state.groups if hasattr(g.state, "nbytes"))
     N = brain.modules[0].config.n_cells
     ext = np.ones(1, np.int64)
     dt_run, _ = benchlib.timed(lambda: [state.step(ext) for _ in range(brain_steps)])
@@ -84,6 +91,7 @@ def measure(size, preset, modules, fan_in, steps, brain_steps, seed):
             "cells_per_module": N, "fan_in": fan_in, "steps": steps,
             "grow_s": round(dt_grow, 3), "growth_updates_per_s": N * ticks / dt_grow,
             "bytes_per_module": grown / modules, "bytes_per_cell": grown / (modules * N),
+            "state_bytes_per_module": state_bytes / modules, "threads": numba.get_num_threads(),
             "brain_steps": brain_steps, "brain_steps_per_s": per_s, "cell_updates_per_s": updates,
             "vs_cbm_steps": per_s / CBM_STEPS_PER_S, "vs_cbm_updates": updates / CBM_UPDATES_PER_S}
 
@@ -111,8 +119,10 @@ def main(argv=None):
         r = measure(size, preset, m, args.fan_in, args.steps, args.brain_steps, seed=1)
         results.append(r)
         print(f"{m:>6} x {r['size']} {preset}: grown in {r['grow_s']:.2f} s "
-              f"({r['growth_updates_per_s']:.2e} updates/s), {r['bytes_per_module'] / 1e6:.2f} MB "
-              f"a module ({r['bytes_per_cell']:.1f} B a cell), {r['brain_steps_per_s']:.2f} brain "
+              f"({r['growth_updates_per_s']:.2e} updates/s), {r['bytes_per_module'] / 1e6:.3f} MB "
+              f"a module ({r['bytes_per_cell']:.2f} B a cell; signaling state "
+              f"{r['state_bytes_per_module'] / 1e6:.3f} MB), {r['threads']} threads: "
+              f"{r['brain_steps_per_s']:.2f} brain "
               f"steps/s = {r['cell_updates_per_s']:.2e} cell updates/s "
               f"({r['vs_cbm_steps']:.3f} x the CBM's steps/s, {r['vs_cbm_updates']:.4f} x its updates/s)")
         sys.stdout.flush()

@@ -23,6 +23,12 @@ PRESETS = {
     "codi-1bit-closed": _CODI.replace(name="codi-1bit-closed", wrap_x=False, wrap_y=False),
     "codi-1bit-dense": _CODI.replace(name="codi-1bit-dense", seed_lattice=(2, 1, 2)),
 }
+#: presets whose signals are 0/1 (no dual axon): the bit-parallel state applies
+BIT_PRESETS = {
+    **{k: v for k, v in PRESETS.items() if not v.dual_axon},
+    "codi-1bit-wrap-x": _CODI.replace(name="codi-1bit-wrap-x", wrap_y=False),
+    "single-axon": _CHO.replace(name="single-axon", dual_axon=False),
+}
 MAIN_PRESETS = ("cho-song", "codi-1bit")
 
 
@@ -48,7 +54,7 @@ def assert_same_growth(got, want, what=""):
 @st.composite
 def machines(draw, presets=tuple(PRESETS), max_size=(6, 5, 4), max_modules=4):
     """``(config, segments (B, N))``: a random box, preset, I/O layout and population."""
-    preset = PRESETS[draw(st.sampled_from(presets))]
+    preset = {**PRESETS, **BIT_PRESETS}[draw(st.sampled_from(presets))]
     size = tuple(draw(st.integers(1, m)) for m in max_size)
     max_ticks = draw(st.one_of(st.just(256), st.integers(1, 12)))
     drive_max = draw(st.sampled_from([1, 3, 15, 127]))
@@ -89,10 +95,11 @@ def io_config(preset, size, n_channels=2):
     return cfg.replace(input_cells=face, channels=[top, mid][:n_channels])
 
 
-def run_side_by_side(cfg, phenotype, segs, rng, n_ops=6, max_steps=8, select=True):
-    """Random bursts, single steps and selects on both models; compares every result."""
+def run_side_by_side(cfg, phenotype, segs, rng, n_ops=6, max_steps=8, select=True, **kw):
+    """Random bursts, single steps and selects on both models; compares every result
+    (``kw``: options of ``engine.SignalState``, such as ``kernel``)."""
     g = emulator.SignalState(cfg, phenotype, segs)
-    e = engine.SignalState(cfg, phenotype, segs)
+    e = engine.SignalState(cfg, phenotype, segs, **kw)
     assert e.n_modules == g.n_modules
     assert_same_phenotype(e.phenotype(), g.phenotype(), "initial")
     for k in range(n_ops):

@@ -1,0 +1,163 @@
+"""The bit-parallel signaling state (engine.bitplane) against the golden model
+(emulator.SignalState) and the byte kernel (engine.ByteSignalState): random modules of
+presets without dual axons, boxes of many shapes (rows and modules that are not whole
+words, 1-wide boxes, wrapped and closed faces), bursts, steps, drives, selects, both
+neuron-activity modes, threads, concatenation and plain Python (NUMBA_DISABLE_JIT=1)."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+# --- golden-model names (kept in one block) ---------------------------------------------
+import emulator
+from machine import InputError, Phenotype, random_chromosomes
+# ------------------------------------------------------------------------------------------
+
+import engine
+from engine.bitplane import BitSignalState
+from engine.signaling import ByteSignalState
+from engine_cases import (BIT_PRESETS, machines, run_side_by_side, io_config,
+                          assert_same_phenotype)
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+@settings(max_examples=120, deadline=None)
+@given(machines(presets=tuple(BIT_PRESETS), max_size=(9, 5, 4)), st.integers(0, 2 ** 32 - 1))
+def test_random_modules_signal_as_the_golden_model(m, seed):
+    cfg, segs = m
+    res = emulator.grow(cfg, segs)
+    run_side_by_side(cfg, res.phenotype, segs, np.random.default_rng(seed), kernel="bits")
+
+
+@settings(max_examples=50, deadline=None)
+@given(machines(presets=tuple(BIT_PRESETS)), st.integers(0, 2 ** 32 - 1))
+def test_any_01_starting_state(m, seed):
+    """A written phenotype (any type, gates 6 and 7, any acc, sig 0 or 1 on any cell)."""
+    cfg, segs = m
+    rng = np.random.default_rng(seed)
+    B, N = segs.shape
+    grown = emulator.grow(cfg, segs).phenotype
+    typ = np.where(rng.random((B, N)) < 0.3, rng.integers(0, 4, (B, N)), grown.type).astype(np.uint8)
+    gate = np.where(rng.random((B, N)) < 0.3, rng.integers(0, 8, (B, N)), grown.gate).astype(np.uint8)
+    acc = rng.integers(-16, 16, (B, N)).astype(np.int8)
+    sig = rng.integers(0, 2, (B, N)).astype(np.int8)
+    ph = Phenotype.from_words(Phenotype(typ, gate, acc, sig).words(cfg.preset.acc_bits),
+                              cfg.preset.acc_bits)
+    assert isinstance(engine.SignalState(cfg, ph, segs), BitSignalState)
+    run_side_by_side(cfg, ph, segs, rng, n_ops=5, max_steps=5, kernel="bits")
+
+
+@pytest.mark.parametrize("preset", ["codi-1bit", "codi-1bit-closed", "codi-1bit-wrap-x"])
+@pytest.mark.parametrize("size", [(65, 1, 1), (1, 70, 1), (1, 1, 66), (1, 9, 8), (13, 5, 3),
+                                  (8, 8, 8), (2, 2, 1)])
+def test_shapes_against_golden_and_byte_kernel(preset, size):
+    cfg = io_config(BIT_PRESETS[preset], size)
+    segs = random_chromosomes(cfg, 5, np.random.default_rng(3), growth_bit_probability=0.35,
+                              seed_probability=0.9)
+    ph = emulator.grow(cfg, segs).phenotype
+    g = emulator.SignalState(cfg, ph, segs)
+    b = BitSignalState(cfg, ph, segs)
+    r = ByteSignalState(cfg, ph, segs)
+    rng = np.random.default_rng(4)
+    for k in range(4):
+        d = rng.integers(0, 4, (5, cfg.n_inputs))
+        want = g.burst(d, 9)
+        assert np.array_equal(b.burst(d, 9), want), k
+        assert np.array_equal(r.burst(d, 9), want), k
+        assert_same_phenotype(b.phenotype(), g.phenotype(), k)
+    keep = [4, 0, 0, 2]
+    g, b = g.select(keep), b.select(keep)
+    d = rng.integers(0, 4, (4, cfg.n_inputs))
+    assert np.array_equal(b.burst(d, 6), g.burst(d, 6))
+    assert_same_phenotype(b.phenotype(), g.phenotype(), "after select")
+
+
+@pytest.mark.parametrize("activity", ["fired", "input"])
+def test_threads_and_concat_give_the_same_results(activity):
+    cfg = io_config("codi-1bit", (10, 9, 6)).replace(neuron_activity=activity)
+    segs = random_chromosomes(cfg, 13, np.random.default_rng(6), seed_probability=1.0)
+    ph = engine.grow(cfg, segs).phenotype
+    g = emulator.SignalState(cfg, ph, segs)
+    par = BitSignalState(cfg, ph, segs, parallel=True)
+    cat = BitSignalState.concat([BitSignalState(cfg, ph.select(list(range(a, z))), segs[a:z])
+                                 for a, z in ((0, 5), (5, 6), (6, 13))])
+    rng = np.random.default_rng(7)
+    for k in range(3):
+        d = rng.integers(0, 3, (13, cfg.n_inputs))
+        want = g.burst(d, 11)
+        assert np.array_equal(par.burst(d, 11), want), k
+        assert np.array_equal(cat.burst(d, 11), want), k
+    assert_same_phenotype(par.phenotype(), g.phenotype())
+    assert_same_phenotype(cat.phenotype(), g.phenotype())
+    assert cat.steps == g.steps
+
+
+def test_auto_choice_and_refusals():
+    cfg = io_config("codi-1bit", (4, 4, 2))
+    segs = random_chromosomes(cfg, 2, np.random.default_rng(0))
+    ph = emulator.grow(cfg, segs).phenotype
+    assert isinstance(engine.SignalState(cfg, ph, segs), BitSignalState)
+    assert isinstance(engine.SignalState(cfg, ph, segs, kernel="bytes"), ByteSignalState)
+    assert isinstance(engine.SignalState(cfg, ph, segs), engine.SignalState)
+    sig = ph.sig.copy()
+    sig[1, 5] = -1                                 # a written -1: only the byte kernel has it
+    odd = Phenotype(ph.type, ph.gate, ph.acc, sig)
+    assert isinstance(engine.SignalState(cfg, odd, segs), ByteSignalState)
+    msg = "the bit-parallel signaling state needs a preset without dual axons and every sig 0 or 1"
+    with pytest.raises(InputError) as e:
+        engine.SignalState(cfg, odd, segs, kernel="bits")
+    assert str(e.value) == msg
+    cho = io_config("cho-song", (4, 4, 2))
+    segs = random_chromosomes(cho, 2, np.random.default_rng(0))
+    ph = emulator.grow(cho, segs).phenotype
+    assert isinstance(engine.SignalState(cho, ph, segs), ByteSignalState)
+    with pytest.raises(InputError) as e:
+        engine.SignalState(cho, ph, segs, kernel="bits")
+    assert str(e.value) == msg
+    with pytest.raises(InputError) as e:
+        engine.SignalState(cho, ph, segs, kernel="fast")
+    assert str(e.value) == "kernel must be one of auto, bits, bytes, not 'fast'"
+
+
+def test_memory_is_a_few_bits_a_cell():
+    cfg = io_config("codi-1bit", (24, 24, 24))
+    segs = random_chromosomes(cfg, 2, np.random.default_rng(1))
+    ph = engine.grow(cfg, segs).phenotype
+    st_ = BitSignalState(cfg, ph, segs)
+    # 6 mask bits + 2 sig bits + a byte of type and gate a cell, and the neurons
+    assert st_.nbytes() < 2 * (24 ** 3) * (8 / 8 + 1) + 2 * 1000 * 20
+
+
+_NOJIT = r"""
+import numpy as np, emulator, engine
+from machine import MachineConfig, random_chromosomes
+from engine.bitplane import BitSignalState
+for size, preset, act in (((5, 3, 2), "codi-1bit", "fired"), ((65, 1, 1), "codi-1bit", "input")):
+    cfg = MachineConfig(size, preset, input_cells=[(0, 0, 0), (2, 0, 0)],
+                        channels=[[(1, 0, 0), (3, 0, 0)], [(0, 0, 0)]], neuron_activity=act)
+    segs = random_chromosomes(cfg, 3, 2, seed_probability=1.0, growth_bit_probability=0.4)
+    ph = emulator.grow(cfg, segs).phenotype
+    g = emulator.SignalState(cfg, ph, segs)
+    for e in (BitSignalState(cfg, ph, segs), BitSignalState(cfg, ph, segs, parallel=True)):
+        assert (e.burst(np.array([[1, 0], [2, 1], [0, 3]]), 6) ==
+                emulator.SignalState(cfg, ph, segs).burst(np.array([[1, 0], [2, 1], [0, 3]]), 6)).all()
+    e = BitSignalState(cfg, ph, segs).select([2, 0])
+    g = g.select([2, 0])
+    assert (e.burst(np.ones((2, 2), int), 5) == g.burst(np.ones((2, 2), int), 5)).all()
+    assert e.phenotype() == g.phenotype()
+print("ok")
+"""
+
+
+def test_plain_python_gives_the_same_results():
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    p = subprocess.run([sys.executable, "-c", _NOJIT], cwd=ROOT, env=env, capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stdout.strip().endswith("ok")
