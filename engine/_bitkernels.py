@@ -121,7 +121,9 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, PARALLEL):
         e0, e1, e2, e3, e4, e5 = rc[6], rc[7], rc[8], rc[9], rc[10], rc[11]
         g0, g1, g2, g3, g4, g5 = geo[0], geo[1], geo[2], geo[3], geo[4], geo[5]
         nce = chan_j.shape[0]
-        nchunk = vbuf.shape[0]
+        # (PARALLEL named in the body: numba's cache tells the two versions apart by the
+        # closure's values)
+        nchunk = vbuf.shape[0] if PARALLEL else 1
         for _ in range(steps):
             prev = bufs[cur]
             new = bufs[1 - cur]

@@ -5,7 +5,13 @@ on the same chromosomes):
 
 - ``batch``: 100 modules of 8x8x8, cho-song (the evolution experiment's shape);
 - ``24``: one 24x24x24 module, codi-1bit (the CBM's module);
-- ``16``: one 16x16x16 module, codi-1bit.
+- ``16``: one 16x16x16 module, codi-1bit;
+- ``batch_codi``: 100 modules of 8x8x8, codi-1bit.
+
+The engine's signaling is the state ``engine.SignalState`` picks: the bit-parallel one
+(``engine.bitplane``) for codi-1bit, the byte kernel for cho-song (its signals are -1/0/1);
+for codi-1bit the byte kernel (``kernel="bytes"``, the previous engine) is timed too
+(``bytes``), so the bit kernel's gain over it is measured in the same run.
 
 Inputs are the x = 0 face (all driven with 1), the channel is the top face; every timed
 burst has as many cell updates as the batch's (more steps for the single modules).  A signaling
@@ -28,6 +34,7 @@ import tempfile
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 # --- golden-model names (kept in one block) ---------------------------------------------
@@ -37,9 +44,10 @@ from machine.presets import EARLIER_SEED_PROBABILITY  # noqa: E402
 # ------------------------------------------------------------------------------------------
 
 import engine  # noqa: E402
+from engine.signaling import ByteSignalState  # noqa: E402
 
 WORKLOADS = (("batch", "cho-song", "8x8x8", 100), ("24", "codi-1bit", "24x24x24", 1),
-             ("16", "codi-1bit", "16x16x16", 1))
+             ("16", "codi-1bit", "16x16x16", 1), ("batch_codi", "codi-1bit", "8x8x8", 100))
 #: a timing sample lasts at least this long (short calls are timed in groups)
 MIN_SAMPLE_S = 0.005
 
@@ -99,13 +107,17 @@ def bench(preset, size, batch, steps, repeats, golden=True, seed=0):
     out = {"growth_ticks_mean": float(res.ticks.mean()), "growth_ticks_max": int(res.ticks.max()),
            "neurons_mean": float(res.phenotype.counts()["neurons"].mean()),
            "nonblank_fraction": float((res.phenotype.type != 0).mean()), "channel_activity": activity}
-    models = [("engine", engine)] + ([("golden", emulator)] if golden else [])
-    for name, model in models:
-        t_grow = benchlib.median_time(lambda: model.grow(cfg, segs), repeats, MIN_SAMPLE_S)
-        st = model.SignalState(cfg, res.phenotype, segs)
+    models = [("engine", engine.grow, engine.SignalState)]
+    if not cfg.preset.dual_axon:
+        models.append(("bytes", engine.grow, ByteSignalState))
+    if golden:
+        models.append(("golden", emulator.grow, emulator.SignalState))
+    for name, grow, make in models:
+        t_grow = benchlib.median_time(lambda: grow(cfg, segs), repeats, MIN_SAMPLE_S)
+        st = make(cfg, res.phenotype, segs)
         st.burst(drives, 1)
         t_sig = benchlib.median_time(lambda: st.burst(drives, steps), repeats, MIN_SAMPLE_S)
-        t_setup = benchlib.median_time(lambda: model.SignalState(cfg, res.phenotype, segs),
+        t_setup = benchlib.median_time(lambda: make(cfg, res.phenotype, segs),
                                        max(3, repeats // 4), MIN_SAMPLE_S)
         out[name] = {"growth_s": t_grow, "growth_cups": growth_work / t_grow,
                      "signal_s": t_sig, "signal_cups": signal_work / t_sig, "signal_setup_s": t_setup}
@@ -144,23 +156,35 @@ def main(argv=None):
         print(f"  golden: growth {g['growth_s'] * 1e3:.3f} ms = {g['growth_cups']:.3g} cell updates/s; "
               f"signaling {r['steps']} steps {g['signal_s'] * 1e3:.2f} ms = {g['signal_cups']:.3g} "
               f"cell updates/s (setup {g['signal_setup_s'] * 1e3:.1f} ms)")
+        if "bytes" in r:
+            y = r["bytes"]
+            print(f"  bytes:  signaling {r['steps']} steps {y['signal_s'] * 1e3:.2f} ms = "
+                  f"{y['signal_cups']:.3g} cell updates/s (the byte kernel; bits / bytes "
+                  f"{e['signal_cups'] / y['signal_cups']:.2f}x)")
         print(f"  engine / golden: growth {e['growth_cups'] / g['growth_cups']:.1f}x, "
               f"signaling {e['signal_cups'] / g['signal_cups']:.1f}x")
     out = {}
     for key in results:
         e, g = results[key]["engine"], results[key]["golden"]
         out[f"signal_cups_{key}"] = round(e["signal_cups"])
-        if key != "16":
+        if key not in ("16", "batch_codi"):
             out[f"growth_cups_{key}"] = round(e["growth_cups"])
     for key in results:
         e, g = results[key]["engine"], results[key]["golden"]
         out[f"golden_signal_cups_{key}"] = round(g["signal_cups"])
         out[f"golden_growth_cups_{key}"] = round(g["growth_cups"])
     for key in results:
+        if "bytes" in results[key]:
+            y = results[key]["bytes"]
+            out[f"bytes_signal_cups_{key}"] = round(y["signal_cups"])
+            out[f"bits_over_bytes_{key}"] = round(results[key]["engine"]["signal_cups"] / y["signal_cups"], 2)
+    for key in results:
         e, g = results[key]["engine"], results[key]["golden"]
         out[f"signal_speedup_{key}"] = round(e["signal_cups"] / g["signal_cups"], 2)
         out[f"growth_speedup_{key}"] = round(e["growth_cups"] / g["growth_cups"], 2)
     out["growth_cups_16"] = round(results["16"]["engine"]["growth_cups"])
+    out["growth_cups_batch_codi"] = round(results["batch_codi"]["engine"]["growth_cups"])
+    out["numba_threads"] = numba.get_num_threads()
     out["jit_compile_s"] = round(cold["cho-song"] + cold["codi-1bit"], 2)
     out["jit_compile_s_cho_song"] = round(cold["cho-song"], 2)
     out["jit_compile_s_codi_1bit"] = round(cold["codi-1bit"], 2)
