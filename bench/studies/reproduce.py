@@ -9,8 +9,10 @@ finished run is summarised without running it again, so the table of a long swee
 printed again at no cost.  "Fresh" trials are trial numbers from 1,000,000 (start poses
 and noise the evolution never used; ``sensing_check``); blinded, every sensor reads "far".
 The reproduction's targets: the final best (the last generation's champion) laps at
-least 70 % of fresh trials sighted and at most 10 % blind in at least 8 of 10 runs, and the
-median first lap no later than generation 23.  ``--at G`` summarises each run as of its
+least 70 % of 100 fresh trials sighted and at most 10 % blind (the per-run target) in at
+least 8 of 10 runs, and the median first lap no later than generation 23.  Every lap
+count is printed with its 95 % Wilson interval (``host.evolution.rates``), and so is the
+fraction of runs meeting the per-run target: on 10 seeds, 8 of 10 is 49–94 %.  ``--at G`` summarises each run as of its
 first G generations (its result generation G - 1's champion): a run's first G
 generations, their champions included when G is a multiple of 5, are exactly those of a
 run of G generations with the same seed, so one sweep of 50 generations gives the
@@ -29,9 +31,18 @@ from bench import benchlib  # noqa: E402  (the repository first on sys.path)
 
 from host.commands.cli import main as cbm  # noqa: E402
 from host.evolution.experiment import SENSING_EVERY, EvolutionConfig, run_result, sensing_check  # noqa: E402
+from host.evolution.rates import LapCount, percent_range, wilson  # noqa: E402
 from host.evolution.runfolder import RunFolder  # noqa: E402
 
 SIGHTED_TARGET, BLIND_TARGET, RUNS_TARGET, FIRST_LAP_TARGET = 0.7, 0.1, 0.8, 23
+#: fresh trials of each run's champion, sighted and blind (the per-run target's sample)
+FRESH_TRIALS = 100
+
+
+def meets_target(sighted: LapCount, blind: LapCount):
+    """The per-run target on the champion's fresh trials: at least 70 % sighted and at most
+    10 % blind (the point estimates; their intervals are reported beside them)."""
+    return sighted.rate >= SIGHTED_TARGET and blind.rate <= BLIND_TARGET
 
 
 def parse_seeds(text):
@@ -97,13 +108,20 @@ def summarise(folder, fresh, at=None):
         stable = rows[k]["generation"]
     last = rows[-1]
     g, k, _, chrom = run_result(rf, rows)
-    sighted, blind = sensing_check(cfg, chrom.segments, g, k, trials=fresh)
+    sighted, blind = (LapCount.from_rate(r, fresh)
+                      for r in sensing_check(cfg, chrom.segments, g, k, trials=fresh))
     return {"seed": cfg.seed, "first_lap": first, "stable_from": stable,
             "result_generation": g, "result_index": k,
             "best_last": round(last["best"], 3), "lapping_last": last["laps"],
-            "sighted": sighted, "blind": blind,
+            "sighted": sighted.to_dict(), "blind": blind.to_dict(),
+            "meets_target": meets_target(sighted, blind),
             "evaluation_s": round(sum(t["seconds"] for t in rf.read_stats("timing.jsonl")[:len(rows)]), 1),
             "line": "".join("#" if h else "." for h in hit)}
+
+
+def _cell(d):
+    """A table cell: ``laps (rate, low–high %)``."""
+    return f"{d['laps']} ({100 * d['rate']:.0f} %, {percent_range(d['ci95'])})"
 
 
 def main(argv=None):
@@ -115,7 +133,8 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join("runs", "reproduce"),
                     help="folder of the run folders seed-S (default runs/reproduce)")
     ap.add_argument("--workers", type=int, default=2, help="cbm evolve --workers (default 2)")
-    ap.add_argument("--fresh", type=int, default=20, help="fresh trials of each run's champion (default 20)")
+    ap.add_argument("--fresh", type=int, default=FRESH_TRIALS,
+                    help=f"fresh trials of each run's champion (default {FRESH_TRIALS})")
     ap.add_argument("--at", type=int, default=None, metavar="G",
                     help="summarise each run as of its first G generations (default all)")
     args = ap.parse_args(ours)
@@ -155,8 +174,8 @@ def main(argv=None):
     runs = []
     print("| seed | first lap | best ≥ 1 to the end | best fitness, last generation | lapping all "
           f"trials, last generation | wall time (s) | champion (generation) | laps of {args.fresh} "
-          f"fresh trials, sighted | blind | best ≥ 1 per generation |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          f"fresh trials, sighted (95 % CI) | blind (95 % CI) | target met | best ≥ 1 per generation |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for s in seeds:
         r = summarise(folders[s], args.fresh, args.at)
         r["wall_s"] = wall.get(s)
@@ -165,13 +184,18 @@ def main(argv=None):
               f"{'yes, from %d' % r['stable_from'] if r['stable_from'] is not None else 'no'} | "
               f"{r['best_last']:.3f} | {r['lapping_last']} | "
               f"{r['wall_s'] if r['wall_s'] is not None else '—'} | {r['result_generation']} | "
-              f"{round(r['sighted'] * args.fresh)} ({r['sighted']:.0%}) | "
-              f"{round(r['blind'] * args.fresh)} ({r['blind']:.0%}) | `{r['line']}` |", flush=True)
-    meet = sum(r["sighted"] >= SIGHTED_TARGET and r["blind"] <= BLIND_TARGET for r in runs)
+              f"{_cell(r['sighted'])} | {_cell(r['blind'])} | {'yes' if r['meets_target'] else 'no'} | "
+              f"`{r['line']}` |", flush=True)
+    meet = sum(r["meets_target"] for r in runs)
+    meet_ci = wilson(meet, len(runs))
+    print(f"runs meeting the per-run target (≥ {SIGHTED_TARGET:.0%} of {args.fresh} fresh trials "
+          f"sighted, ≤ {BLIND_TARGET:.0%} blind): {meet} of {len(runs)} ({meet / len(runs):.0%}, "
+          f"95 % CI {percent_range(meet_ci)})")
     firsts = [r["first_lap"] if r["first_lap"] is not None else float("inf") for r in runs]
     median_first = statistics.median_low(firsts)
     benchlib.print_result({"seeds": seeds, "extra": extra, "at": args.at, "fresh_trials": args.fresh,
                            "runs_meeting_target": meet, "runs": len(runs),
+                           "runs_meeting_target_ci95": [round(x, 4) for x in meet_ci],
                            "median_first_lap": None if median_first == float("inf") else median_first,
                            "targets_met": meet >= RUNS_TARGET * len(runs) and median_first <= FIRST_LAP_TARGET,
                            "per_run": runs})

@@ -14,8 +14,7 @@ from machine.errors import ConfigError
 from machine.params import json_value
 from host.device import DEVICES
 from host.evolution.champion import run_champion
-from host.evolution.champion import VALIDATION_TRIALS
-from host.evolution.experiment import SENSING_TRIALS, EvolutionConfig, run_evolution
+from host.evolution.experiment import EvolutionConfig, row_count, run_evolution
 from host.evolution.runfolder import GENERATION_FOLDERS, RunFolder, RunFolderError
 from host.evolution.cluster import DEFAULT_TIMEOUT
 from host.evolution.experiment import check_brain_device, check_dask_timeout
@@ -161,13 +160,12 @@ def main(args):
           f"(mean {last['mean']:.3f}) in the last one; "
           + (f"first lap in generation {first}" if first is not None else "no lap"))
     champ = run_champion(rows)
-    if champ is not None:
-        n = SENSING_TRIALS
-        sighted, blind = (round(champ[k] * n) for k in ("champion_laps_sighted", "champion_laps_blind"))
+    if champ is not None and row_count(champ, "champion_laps_sighted") is not None:
         print(f"best.json: the champion of generation {champ['generation']} (individual "
               f"{champ['champion_index']}, validation fitness {champ['champion_validation']:.3f} "
-              f"over {VALIDATION_TRIALS} trials): it lapped {sighted} of {n} fresh trials sighted "
-              f"and {blind} of {n} blind (a quick check: bench/studies/reproduce.py measures on more)")
+              f"over {champ['champion_validation_trials']} trials) lapped fresh trials sighted "
+              f"{row_count(champ, 'champion_laps_sighted')} and blind "
+              f"{row_count(champ, 'champion_laps_blind')}")
     if config is not None and config.brain is not None:
         m = config.brain.module
         print(f"module {m} of {args.brain} evolved in place: cbm brain set {args.brain} --module {m} "

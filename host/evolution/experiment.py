@@ -34,6 +34,7 @@ from .champion import (VALIDATION_TRIAL, VALIDATION_TRIALS, Champion, candidates
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
 from .ga import GAParams, initial_population, next_generation
 from .progress import Progress
+from .rates import LapCount
 from .runfolder import (CONFIG_FILE_BYTES, MAX_GENERATIONS, RunFolder, RunFolderError,
                         config_digest, config_text)
 from host.robot.world import DEFAULT_WORLD, World, load_world, world_names
@@ -42,7 +43,8 @@ from machine.params import Params, checker, integer, nested, param
 
 __all__ = ["EvolutionConfig", "robot_seed", "evaluate_chunk", "evaluate_population", "run_evolution",
            "choose_champion", "sensing_check", "is_check_generation", "run_result",
-           "SerialEvaluator", "PoolEvaluator", "DaskEvaluator", "make_evaluator", "CONFIG_FORMAT"]
+           "SerialEvaluator", "PoolEvaluator", "DaskEvaluator", "make_evaluator", "CONFIG_FORMAT",
+           "SENSING_TRIALS", "rate_fields", "row_count"]
 
 CONFIG_FORMAT = "cbm-evolution"
 #: 2: ``ga.seed_probability`` recorded (version 1 left it to the preset, whose cho-song value
@@ -175,8 +177,9 @@ def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices
 
 #: the sensing check of a generation's champion: its lap rate over this many fresh trials
 #: (start poses and noise never used in the evolution nor in choosing it: trial numbers from
-#: ``FRESH_TRIAL``) with its sensors and blinded, at the check generations
-SENSING_TRIALS = 10
+#: ``FRESH_TRIAL``) with its sensors and blinded, at the check generations.  50: a rate's
+#: 95 % interval is then at most 27 points wide (on 10 trials, 57)
+SENSING_TRIALS = 50
 SENSING_EVERY = 5
 FRESH_TRIAL = 1_000_000
 
@@ -309,14 +312,23 @@ def choose_champion(config: EvolutionConfig, population, fitness, generation, ev
     return choose(generation, fitness, cands, res["fitness"], res["lap_rate"])
 
 
-def _stats_row(generation, res):
-    """One generation's statistics: fitness (the mean over each individual's trials), laps
-    (individuals that lapped every trial), the best's lap and crash rates over its trials."""
+def rate_fields(name, rate, trials):
+    """A lap rate's fields in a stats row: ``name`` (the rate), ``name_low`` and
+    ``name_high`` (its 95 % Wilson interval; ``host.evolution.rates``) over ``trials``."""
+    low, high = LapCount.from_rate(rate, trials).interval
+    return {name: float(rate), f"{name}_low": low, f"{name}_high": high}
+
+
+def _stats_row(generation, res, trials):
+    """One generation's statistics: fitness (the mean over each individual's ``trials``
+    trials), laps (individuals that lapped every trial), the best's lap rate (with its
+    interval) and crash rate over its trials."""
     f, neurons = res["fitness"], res["neurons"]
     b = int(np.argmax(f))                    # first best individual
     return {"generation": generation, "best": float(f[b]), "mean": float(f.mean()),
             "worst": float(f.min()), "median": float(np.median(f)), "best_index": b,
-            "laps": int(res["lap"].sum()), "best_lap_rate": float(res["lap_rate"][b]),
+            "laps": int(res["lap"].sum()), "trials": trials,
+            **rate_fields("best_lap_rate", res["lap_rate"][b], trials),
             "best_crash_rate": float(res["crash_rate"][b]),
             "neurons_best": int(neurons[b]), "neurons_mean": float(neurons.mean()),
             "samples_mean": float(res["samples"].mean())}
@@ -438,7 +450,7 @@ def _generation(rf, config, population, generation, evaluator, device, bar, dige
     base = generation * P
     res = evaluate_population(config, population, generation, evaluator, device,
                               on_chunk=lambda n: bar.update(base + n, f"gen {generation}"))
-    row = _stats_row(generation, res)
+    row = _stats_row(generation, res, config.episode.trials.trials)
     b = row["best_index"]
     if is_check_generation(generation, G):
         bar.update(base + P, f"gen {generation}: choosing its champion")
@@ -448,8 +460,11 @@ def _generation(rf, config, population, generation, evaluator, device, bar, dige
         sighted, blind = sensing_check(config, population[c], generation, c, device)
         row.update(champion_index=c, champion_fitness=champ.fitness,
                    champion_validation=champ.validation,
-                   champion_validation_laps=champ.validation_laps,
-                   champion_laps_sighted=sighted, champion_laps_blind=blind)
+                   champion_validation_trials=VALIDATION_TRIALS,
+                   **rate_fields("champion_validation_laps", champ.validation_laps, VALIDATION_TRIALS),
+                   champion_sensing_trials=SENSING_TRIALS,
+                   **rate_fields("champion_laps_sighted", sighted, SENSING_TRIALS),
+                   **rate_fields("champion_laps_blind", blind, SENSING_TRIALS))
         Chromosome(population[c], cfg.size, cfg.preset.name).save(
             rf.champion_path(generation),
             info={"generation": generation, "index": c, "fitness": champ.fitness,
@@ -468,11 +483,23 @@ def _generation(rf, config, population, generation, evaluator, device, bar, dige
     return population
 
 
+def row_count(row, name):
+    """The ``LapCount`` behind the lap rate ``name`` of a stats row (its trials from the
+    row's own ``..._trials`` field)."""
+    trials = {"best_lap_rate": "trials", "champion_validation_laps": "champion_validation_trials",
+              "champion_laps_sighted": "champion_sensing_trials",
+              "champion_laps_blind": "champion_sensing_trials"}[name]
+    if trials not in row:                    # a row written before rates had their trials
+        return None
+    return LapCount.from_rate(row[name], row[trials])
+
+
 def _progress_line(row, secs):
-    """A generation's line on the progress display (each lap rate with its trial count)."""
+    """A generation's line on the progress display (each lap rate with its trial count and
+    interval)."""
     sensing = (f" | champion {row['champion_index']} (validation {row['champion_validation']:.3f} "
-               f"over {VALIDATION_TRIALS} trials) laps {SENSING_TRIALS} fresh trials: "
-               f"{row['champion_laps_sighted']:.0%} sighted, {row['champion_laps_blind']:.0%} blind"
+               f"over {row['champion_validation_trials']} trials) laps fresh trials sighted "
+               f"{row_count(row, 'champion_laps_sighted')}, blind {row_count(row, 'champion_laps_blind')}"
                if "champion_index" in row else "")
     return (f"gen {row['generation']:3d}: best {row['best']:.3f} mean {row['mean']:.3f} "
             f"worst {row['worst']:.3f} laps {row['laps']:3d} neurons {row['neurons_mean']:.1f} "
@@ -501,8 +528,14 @@ def run_result(rf: RunFolder, rows=None):
         return g, k, {"generation": g, "index": k, "fitness": row["best"]}, chrom
     g, k = row["generation"], row["champion_index"]
     chrom = Chromosome.load(rf.champion_path(g))
-    return g, k, {"generation": g, "index": k, "fitness": row["champion_fitness"],
-                  "validation": row["champion_validation"]}, chrom
+    info = {"generation": g, "index": k, "fitness": row["champion_fitness"],
+            "validation": row["champion_validation"]}
+    for key, name in (("validation_laps", "champion_validation_laps"),
+                      ("laps_sighted", "champion_laps_sighted"), ("laps_blind", "champion_laps_blind")):
+        count = row_count(row, name)
+        if count is not None:
+            info[key] = count.to_dict()
+    return g, k, info, chrom
 
 
 def finish(rf: RunFolder, config: EvolutionConfig, device=DeviceSpec()):

@@ -42,10 +42,14 @@ MAX_GENERATIONS = 1_000_000
 
 #: the fields of a generation's row in ``stats.jsonl`` (``host.evolution.experiment``: the
 #: statistics, and at the check generations the champion's)
-STATS_FIELDS = ("generation", "best", "mean", "worst", "median", "best_index", "laps",
-                "best_lap_rate", "best_crash_rate", "neurons_best", "neurons_mean",
-                "samples_mean", "champion_index", "champion_fitness", "champion_validation",
-                "champion_validation_laps", "champion_laps_sighted", "champion_laps_blind")
+STATS_FIELDS = ("generation", "best", "mean", "worst", "median", "best_index", "laps", "trials",
+                "best_lap_rate", "best_lap_rate_low", "best_lap_rate_high", "best_crash_rate",
+                "neurons_best", "neurons_mean", "samples_mean", "champion_index",
+                "champion_fitness", "champion_validation", "champion_validation_trials",
+                "champion_validation_laps", "champion_validation_laps_low",
+                "champion_validation_laps_high", "champion_sensing_trials",
+                "champion_laps_sighted", "champion_laps_sighted_low", "champion_laps_sighted_high",
+                "champion_laps_blind", "champion_laps_blind_low", "champion_laps_blind_high")
 #: ... and in ``timing.jsonl``
 TIMING_FIELDS = ("generation", "seconds", "robot_samples")
 

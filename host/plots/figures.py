@@ -134,7 +134,8 @@ def plot_activations(trace, path):
 def plot_fitness(rows, path, title=None):
     """Best and mean fitness per generation (like the paper's Fig. 9), and below it, where
     the rows have them, the sensing metric: the champion's lap rate over fresh trials with
-    its sensors and blinded (in runs written before champions, the best's)."""
+    its sensors (its 95 % interval shaded) and blinded (in runs written before champions,
+    the best's)."""
     gens = [r["generation"] for r in rows]
     key = "champion_laps" if any("champion_laps_sighted" in r for r in rows) else "best_laps"
     checked = [r for r in rows if f"{key}_sighted" in r]
@@ -142,8 +143,13 @@ def plot_fitness(rows, path, title=None):
         fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 2]})
         cg = [r["generation"] for r in checked]
+        n = checked[-1].get("champion_sensing_trials")
         ax2.plot(cg, [r[f"{key}_sighted"] for r in checked], marker="o", color="tab:green",
-                 label="sighted")
+                 label="sighted" if n is None else f"sighted ({n} trials, 95 % interval shaded)")
+        if all(f"{key}_sighted_low" in r for r in checked):
+            ax2.fill_between(cg, [r[f"{key}_sighted_low"] for r in checked],
+                             [r[f"{key}_sighted_high"] for r in checked], color="tab:green",
+                             alpha=0.15, lw=0)
         ax2.plot(cg, [r[f"{key}_blind"] for r in checked], marker="x", color="black", ls="--",
                  label="blind (every sensor far)")
         ax2.set_ylim(-0.05, 1.05)

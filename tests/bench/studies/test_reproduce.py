@@ -8,6 +8,7 @@ import os
 import pytest
 
 from repo_paths import REPO
+from host.evolution.rates import LapCount, wilson
 
 # loaded from its file, as ``python bench/studies/reproduce.py`` runs it (bench/ is not installed)
 _spec = importlib.util.spec_from_file_location(
@@ -64,6 +65,15 @@ def test_a_tiny_sweep_is_summarised_from_its_run_folders(tmp_path, capsys):
     assert run["best_last"] == round(rows[-1]["best"], 3)
     assert run["line"] == "".join("#" if r["best"] >= 1 else "." for r in rows)
     assert run["wall_s"] > 0 and summary["runs"] == 1
+    # every lap count with its trials and interval, and the runs meeting the target with theirs
+    for key in ("sighted", "blind"):
+        c = run[key]
+        assert c["trials"] == 2 and c["rate"] == c["laps"] / 2
+        assert c["ci95"] == [round(x, 4) for x in wilson(c["laps"], 2)]
+    assert run["meets_target"] == (run["sighted"]["rate"] >= 0.7 and run["blind"]["rate"] <= 0.1)
+    assert summary["runs_meeting_target"] == int(run["meets_target"])
+    assert summary["runs_meeting_target_ci95"] == [round(x, 4) for x in wilson(int(run["meets_target"]), 1)]
+    assert any(line.startswith("runs meeting the per-run target") for line in lines)
     # run again: the finished folder is summarised as it is, with the same figures
     assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "2", *TINY]) == 0
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["per_run"][0]
@@ -88,3 +98,13 @@ def test_at_summarises_a_longer_run_as_the_shorter_run(tmp_path, capsys):
     assert "--at 7: " in err and "ran 6 generations" in err
     assert reproduce.main(["--out", str(tmp_path / "six"), "--seeds", "0", "--at", "3"]) == 2
     assert "--at 3: a run chooses its champion at every 5th generation" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("sighted, blind, meets", [((70, 100), (10, 100), True), ((69, 100), (0, 100), False),
+                                                   ((100, 100), (11, 100), False), ((7, 10), (1, 10), True)])
+def test_the_per_run_target(sighted, blind, meets):
+    assert reproduce.meets_target(LapCount(*sighted), LapCount(*blind)) is meets
+
+
+def test_the_default_check_rests_on_100_trials():
+    assert reproduce.FRESH_TRIALS == 100

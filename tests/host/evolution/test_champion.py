@@ -9,6 +9,7 @@ import pytest
 from machine import Chromosome
 from host.evolution.champion import (CANDIDATES, VALIDATION_TRIAL, VALIDATION_TRIALS, candidates,
                                      choose, run_champion)
+from host.evolution.rates import wilson
 from host.evolution.experiment import (FRESH_TRIAL, SENSING_TRIALS, EvolutionConfig,
                                        is_check_generation, run_evolution, run_result)
 from host.evolution.ga import GAParams, initial_population
@@ -91,6 +92,10 @@ def test_generation_0s_champion_recomputed_from_its_population(run):
     fresh = evaluate_trials(pop[best][None], cfg.world, cfg.episode, cfg.seed, 0, [best],
                             trials=SENSING_TRIALS, first_trial=FRESH_TRIAL, backend=ENGINE)
     assert row["champion_laps_sighted"] == float(fresh.lap_rate[0])
+    laps = round(float(fresh.lap_rate[0]) * SENSING_TRIALS)
+    assert row["champion_sensing_trials"] == SENSING_TRIALS
+    assert (row["champion_laps_sighted_low"], row["champion_laps_sighted_high"]) == wilson(laps, SENSING_TRIALS)
+    assert row["trials"] == cfg.episode.trials.trials
 
 
 def test_best_json_and_the_replay_are_the_runs_champion(run):
@@ -101,8 +106,15 @@ def test_best_json_and_the_replay_are_the_runs_champion(run):
     g, k, info, chrom = run_result(RunFolder(out), rows)
     assert (g, k) == (champ["generation"], champ["champion_index"])
     best = json.loads((out / "best.json").read_text())
+    def count(rate, trials):
+        laps = round(rate * trials)
+        return {"laps": laps, "trials": trials, "rate": laps / trials,
+                "ci95": [round(x, 4) for x in wilson(laps, trials)]}
     assert best["info"] == {"generation": g, "index": k, "fitness": champ["champion_fitness"],
-                            "validation": champ["champion_validation"]}
+                            "validation": champ["champion_validation"],
+                            "validation_laps": count(champ["champion_validation_laps"], VALIDATION_TRIALS),
+                            "laps_sighted": count(champ["champion_laps_sighted"], SENSING_TRIALS),
+                            "laps_blind": count(champ["champion_laps_blind"], SENSING_TRIALS)}
     assert best["segments"] == [int(v) for v in chrom.segments]
     trace = json.loads((out / "trace.json").read_text())
     assert (trace["generation"], trace["index"]) == (g, k)
