@@ -13,6 +13,7 @@ from machine import Chromosome
 from machine.checks import check_int
 from machine.errors import CbmError, ChromosomeError, ConfigError
 from machine.files import check_output_folder, read_json
+from host.evolution.rates import LapCount
 from host.robot.interface import BrainInterface
 from host.device import DeviceKind, get_backend, probe_device
 from host.robot.brain_controller import BrainBackend
@@ -107,7 +108,7 @@ def main(args):
     T = params.trials.trials
     print(f"world {world.name}, seed {args.seed}, device {args.device}"
           f"{', no noise' if args.no_noise else ''}: {T} trial{'s' if T > 1 else ''}, "
-          f"mean fitness {float(res.fitness[0]):.4f}, laps {round(float(res.lap_rate[0]) * T)}/{T}, "
+          f"mean fitness {float(res.fitness[0]):.4f}, laps {LapCount.from_rate(float(res.lap_rate[0]), T)}, "
           f"crashes {round(float(res.crash_rate[0]) * T)}/{T}, {int(res.samples[0])} samples "
           f"(growth {int(res.growth_ticks[0])} ticks)")
     print("wrote " + ", ".join(os.path.join(args.out, f) for f in FILES))
