@@ -249,7 +249,8 @@ def _run(args):
     growth = None
     if args.state:
         if not isinstance(device, str):
-            raise ConfigError("--state: a paged gateware run grows its modules on the device; "
+            mode = "resident" if args.resident else "paged"
+            raise ConfigError(f"--state: a {mode} gateware run grows its modules on the device; "
                               "--state starts the engine or the emulator")
         from machine.brain_state import load_brain_state
         growth = load_brain_state(args.state, brain)

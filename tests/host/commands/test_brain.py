@@ -124,6 +124,8 @@ def test_run_resident_on_verilator_writes_the_same_bytes(work):
     (["--steps", "4", "--device", "gpu"], "unknown device 'gpu'; devices: engine, emulator, sim, verilator"),
     (["--steps", "4", "--device", "verilator", "--state", "grown.npz"],
      "--state: a paged gateware run grows its modules on the device"),
+    (["--steps", "4", "--device", "sim", "--resident", "--state", "grown.npz"],
+     "--state: a resident gateware run grows its modules on the device"),
     (["--steps", "4", "--inputs", "nowhere.json"], "nowhere.json does not exist"),
     (["--steps", "60", "--inputs", "brains/loop3.inputs.json"], "gives 48 drives, fewer than the 60"),
     (["--steps", "4", "--inputs", "brains/loop3.json"], "not a brain inputs file"),
