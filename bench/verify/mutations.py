@@ -17,6 +17,7 @@ is a JSON object: ``{"mutants": n, "caught": k, "missed": [names]}`` (and ``"mac
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -194,6 +195,25 @@ def _files():
     return [f for f in out.split("\0") if f and os.path.isfile(os.path.join(ROOT, f))]
 
 
+def _pytest(argv, cwd, env, timeout):
+    """``(returncode, stdout)`` of one pytest run in a process group of its own, which is
+    killed whole (pytest and its xdist workers) on a time-out or when this script stops."""
+    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        stdout, _ = proc.communicate(timeout=timeout)
+        return proc.returncode, stdout
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _stop(signum, frame):
+    """SIGTERM / SIGHUP: stop as after Ctrl-C, so the running pytest's group is killed."""
+    raise KeyboardInterrupt
+
+
 def run(selected, tests, timeout):
     tmp = tempfile.mkdtemp(prefix="cbm-mutants-")
     try:
@@ -214,12 +234,11 @@ def run(selected, tests, timeout):
                 f.write(original.replace(old, new))
             t0 = time.perf_counter()
             try:
-                r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p",
-                                    "no:cacheprovider", *tests,
-                                    *(t for t in extra if t not in tests)], cwd=tmp, env=env,
-                                   capture_output=True, text=True, timeout=timeout)
-                caught = r.returncode != 0
-                lines = [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED")
+                rc, stdout = _pytest([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p",
+                                      "no:cacheprovider", *tests,
+                                      *(t for t in extra if t not in tests)], tmp, env, timeout)
+                caught = rc != 0
+                lines = [ln for ln in stdout.splitlines() if ln.startswith("FAILED")
                          or ln.startswith("ERROR")]
                 by = lines[0].split(" ", 1)[1].split(" - ")[0] if lines else ""
             except subprocess.TimeoutExpired:
@@ -246,6 +265,8 @@ def main(argv=None):
                          "tests are added)")
     ap.add_argument("--timeout", type=float, default=900, help="seconds per mutant")
     args = ap.parse_args(argv)
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _stop)
     numbered = list(enumerate(MUTANTS, 1))
     if args.list:
         for n, (name, path, _, _, what, _) in numbered:
@@ -256,7 +277,11 @@ def main(argv=None):
         numbered = [(n, m) for n, m in numbered if n in keep]
     print(f"{len(numbered)} mutants, each against: pytest -x -q {args.tests}")
     t0 = time.perf_counter()
-    results = run(numbered, args.tests.split(), args.timeout)
+    try:
+        results = run(numbered, args.tests.split(), args.timeout)
+    except KeyboardInterrupt:
+        print("mutations: stopped (the running tests killed, the copy removed)", file=sys.stderr)
+        return 130
     seconds = time.perf_counter() - t0
     caught = [r for r in results if r[2] == "caught"]
     missed = [r[1] for r in results if r[2] != "caught"]
