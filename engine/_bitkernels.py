@@ -5,7 +5,8 @@ Layout (built by ``engine.bitplane``): every module's sig is a bit string in ras
 bits past ``N`` are 0), modules one after another, with ``pad`` zero words before the
 first and after the last, so that the neighbour in direction d is the bit ``delta_d``
 places away (a box shift: ``+-1``, ``+-X``, ``+-X*Y``) for every module at once.  Two such
-rows are kept (double buffering).  A step, module by module (its words stay in L1):
+rows are kept (double buffering).  A step, a chunk of modules at a time (its words stay
+in L1):
 
 - for each direction d the word of neighbour values ``v_d`` is the row shifted by
   ``delta_d`` bits (two words, two shifts, an OR); across a wrapped boundary a second
@@ -15,17 +16,25 @@ rows are kept (double buffering).  A step, module by module (its words stay in L
   that take the input from d and whose neighbour there emits toward them (the golden
   model's weight ``w[c, d] = +1``); for 0/1 signals the clamp of a sum is that OR.  Blank
   cells and neurons have no bit in any ``W_d``;
-- neurons (a list, sorted by module and cell): the six bits ``v_d`` at the neuron give a
-  6-bit pattern ``x``; ``s = popcount(x & pos) - popcount(x & neg)`` (its ``+1`` and
-  ``-1`` weights), ``acc' = sat(acc + s + drive)``, fire and reset as the golden model,
-  and the fire bit is set in the new row;
+- neurons (a list, sorted by module and cell; one entry of each array a neuron): the six
+  bits ``v_d`` at the neuron give a 6-bit pattern ``x``; its weighted sum ``s`` (the
+  ``+1`` and ``-1`` weights) is one look-up in ``weight_sums`` (64 entries for each of
+  the 729 weight classes), ``acc' = sat(acc + s + drive)`` with fire and reset one look-up
+  in ``acc_tables``, so that the loop has no branch (firing is erratic); the fire bits are
+  then ORed into the new row;
 - channels: ``popcount(word & mask)`` of the module's channel words (a cell counted as
   often as its channel lists it), plus, for neurons counted by their input
   (``neuron_activity`` "input"), ``s`` minus the fire bit already counted.
 
-The factory closes over the neuron numbers and over which directions wrap (two shifts)
-so that the word loop has no branch and vectorises.  ``NUMBA_DISABLE_JIT=1`` runs the same
-code in Python (numpy ``uint64`` scalars: no operation here overflows or shifts by 64).
+Modules go a chunk at a time (``C`` modules, ``C * L`` words, at least ``CHUNK_WORDS`` of
+``engine.bitplane`` for small modules), so that each loop runs over a chunk rather than
+over one small module: the shifts cross module boundaries harmlessly (the masks are 0
+where a neighbour lies outside the box), the wrap masks are repeated for a chunk.
+
+The factory closes over the neuron numbers, over which directions wrap (two shifts) and
+over the chunk's words (the six scratch rows in one array at constant offsets) so that the
+word loops have no branch and vectorise and the neuron loop keeps its arrays in registers.
+``NUMBA_DISABLE_JIT=1`` runs the same code in Python (numpy ``uint64`` scalars: no operation here overflows or shifts by 64).
 """
 
 import numpy as np
@@ -34,10 +43,7 @@ from numba import prange
 
 from .jit import njit
 
-__all__ = ["bit_kernel", "POP6"]
-
-#: popcount of a 6-bit pattern
-POP6 = np.array([bin(m).count("1") for m in range(64)], np.int64)
+__all__ = ["bit_kernel", "weight_sums", "weight_class", "acc_tables"]
 
 _ONE = np.uint64(1)
 _M1 = np.uint64(0x5555555555555555)
@@ -45,20 +51,54 @@ _M2 = np.uint64(0x3333333333333333)
 _M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
 _S1, _S2, _D3, _S4, _D5, _S8, _S16, _S32 = (np.uint64(v) for v in (1, 2, 3, 4, 5, 8, 16, 32))
 _LOW7 = np.uint64(0x7F)
+_S6, _LOW6 = np.uint64(6), np.uint64(63)
+#: ``acc_tables``' index of acc + s + drive = 0 (acc down to -128, s down to -6) and its size
+#: (acc up to 127, s up to 6, drive up to 127)
+ACC_OFFSET = 134
+ACC_SPAN = ACC_OFFSET + 127 + 6 + 127 + 1
 
 _kernels = {}
 
 
-def bit_kernel(threshold, reset_below, acc_min, acc_max, wrapped, parallel=False):
+def bit_kernel(threshold, reset_below, acc_min, acc_max, wrapped, chunk_words,
+               input_activity=False, parallel=False):
     """The burst kernel for one set of neuron numbers and wrapped directions (six bools:
-    direction d has a second shift across a wrapped boundary); ``parallel``: the module
+    direction d has a second shift across a wrapped boundary), the words of a chunk's
+    scratch rows (``chunk_words``); ``input_activity``: channel
+    neurons count their input (``neuron_activity`` "input"); ``parallel``: the chunk
     ranges of ``vbuf``'s first axis run on numba's threads (never inside a worker pool)."""
     key = (int(threshold), int(reset_below), int(acc_min), int(acc_max),
-           tuple(bool(w) for w in wrapped), bool(parallel))
+           tuple(bool(w) for w in wrapped), int(chunk_words), bool(input_activity),
+           bool(parallel))
     k = _kernels.get(key)
     if k is None:
         k = _kernels[key] = _make_bit_kernel(*key)
     return k
+
+
+def weight_sums():
+    """``(729 * 64,)`` int8: for weight class ``w = sum_d 3**d * (1 if +1, 2 if -1, 0)``,
+    entry ``64 * w + x`` is the weighted sum of the 6-bit neighbour pattern x."""
+    digits = (np.arange(729)[:, None] // 3 ** np.arange(6)) % 3           # (729, 6)
+    sign = np.where(digits == 1, 1, np.where(digits == 2, -1, 0))
+    bits = (np.arange(64)[:, None] >> np.arange(6)) & 1                    # (64, 6)
+    return np.ascontiguousarray((sign @ bits.T).astype(np.int8).ravel())
+
+
+def weight_class(pos, neg):
+    """Each neuron's weight class (see ``weight_sums``) from its +1 and -1 6-bit masks."""
+    d = np.arange(6)
+    p = (np.asarray(pos, np.int64)[:, None] >> d) & 1
+    m = (np.asarray(neg, np.int64)[:, None] >> d) & 1
+    return ((p + 2 * m) * 3 ** d).sum(1)
+
+
+def acc_tables(threshold, reset_below, acc_min, acc_max):
+    """``(acc_next, fire_next)``, indexed by ``acc + s + drive + ACC_OFFSET`` for any int8
+    acc, ``|s| <= 6`` and drive 0..127: the golden model's saturate, fire and reset."""
+    a = np.clip(np.arange(-ACC_OFFSET, ACC_SPAN - ACC_OFFSET), acc_min, acc_max)
+    fire = a > threshold
+    return (np.where(fire | (a < reset_below), 0, a).astype(np.int8), fire.astype(np.uint8))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -93,24 +133,29 @@ def _wrapped_values(V, a, b, g, r, rc, s, e, L):
         V[j] = (_shifted(a, j, r, rc) & g[j]) | (_shifted(b, j, s, e) & ~g[j])
 
 
-def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, PARALLEL):
-    THR, RESET, AMIN, AMAX = (np.int64(v) for v in (THR_, RESET_, AMIN_, AMAX_))
+def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
     WR0, WR1, WR2, WR3, WR4, WR5 = wrapped
+    CW = np.int64(CW_)
+    V1_, V2_, V3_, V4_, V5_ = (np.uint64(d * CW_) for d in range(1, 6))
 
     @njit(cache=True, nogil=True, parallel=PARALLEL)
-    def bit_burst(bufs, cur, pad, L, q, r, rc, geo, W, ncell, npos, nneg, nacc, ndrv, nptr,
-                  cin_ptr, cin_ch, cin_mult, chan_j, chan_mask, chan_k, chan_mult, pop6, vbuf,
-                  out, steps):
+    def bit_burst(bufs, cur, pad, L, C, q, r, rc, geo, W, nmod, npk, nsidx, nacc, ndrv, nptr,
+                  cin_ptr, cin_ch, cin_mult, chan_j, chan_mask, chan_k, chan_mult, sums,
+                  acc_next, fire_next, vbuf, nfire, nsum, out, steps):
         """Run ``steps`` steps from ``bufs[cur]``; returns the row holding the new state.
 
-        ``q[t], r[t], rc[t]``: the shift of term t (t = d: the first shift of direction d;
-        t = 6 + d: its shift across the wrap) as word and bit offsets; ``geo (6, L)``;
-        ``W (6, B * L)``; neurons ``ncell`` (cell in its module), ``npos``/``nneg`` (6-bit
-        weight masks), ``nacc`` (updated in place), ``ndrv``, ``nptr (B + 1)`` (each
-        module's first neuron); ``cin_*``: per neuron (``cin_ptr``) the channels that count
-        its input; ``chan_*``: the channel words of a module; ``vbuf (chunks, 6, L)`` scratch, one
-        per range of modules;
-        ``out (B, channels)`` receives the channel sums (added).
+        Modules go ``C`` at a time (a chunk: ``C * L <= CW`` words in one run of each
+        loop).  ``q[t], r[t], rc[t]``: the shift of term t (t = d: the first shift of
+        direction d; t = 6 + d: its shift across the wrap) as word and bit offsets;
+        ``geo (6, C * L)`` the wrap masks of a chunk; ``W (6, B * L)``; neurons (sorted by
+        module and cell): ``nmod``, ``npk`` (bit in its chunk), ``nsidx`` (64 times its
+        weight class), ``nacc`` (updated in place), ``ndrv``, ``nptr (B + 1)`` (each
+        module's first neuron); ``sums[nsidx + x]``: the weighted input of the 6-bit
+        neighbour pattern x; ``acc_next``/``fire_next[acc + s + drive + ACC_OFFSET]``: the
+        new acc and the fire bit; ``cin_*``: per neuron (``cin_ptr``) the channels that
+        count its input; ``chan_*``: the channel words of a module; scratch: ``vbuf
+        (ranges, 6 * CW)`` (one per range of chunks), ``nfire`` and ``nsum`` (one entry a
+        neuron); ``out (B, channels)`` receives the channel sums (added).
         """
         B = nptr.shape[0] - 1
         q0, q1, q2, q3, q4, q5 = q[0], q[1], q[2], q[3], q[4], q[5]
@@ -121,85 +166,91 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, PARALLEL):
         e0, e1, e2, e3, e4, e5 = rc[6], rc[7], rc[8], rc[9], rc[10], rc[11]
         g0, g1, g2, g3, g4, g5 = geo[0], geo[1], geo[2], geo[3], geo[4], geo[5]
         nce = chan_j.shape[0]
+        nchunk = (B + C - 1) // C
         # (PARALLEL named in the body: numba's cache tells the two versions apart by the
         # closure's values)
-        nchunk = vbuf.shape[0] if PARALLEL else 1
+        nrange = min(vbuf.shape[0], nchunk) if PARALLEL else min(1, nchunk)
         for _ in range(steps):
             prev = bufs[cur]
             new = bufs[1 - cur]
-            for ci in prange(nchunk):              # module ranges (threads if parallel)
-                V0, V1, V2 = vbuf[ci, 0], vbuf[ci, 1], vbuf[ci, 2]
-                V3, V4, V5 = vbuf[ci, 3], vbuf[ci, 4], vbuf[ci, 5]
-                for b in range(ci * B // nchunk, (ci + 1) * B // nchunk):
-                    o = pad + b * L
+            for ri in prange(nrange):              # chunk ranges (threads if parallel)
+                V = vbuf[ri]
+                V0, V1, V2 = V[0:CW], V[CW:2 * CW], V[2 * CW:3 * CW]
+                V3, V4, V5 = V[3 * CW:4 * CW], V[4 * CW:5 * CW], V[5 * CW:6 * CW]
+                for ch in range(ri * nchunk // nrange, (ri + 1) * nchunk // nrange):
+                    b0 = ch * C
+                    b1 = min(B, b0 + C)
+                    n = (b1 - b0) * L
+                    wb = b0 * L
+                    o = pad + wb
                     # the neighbour values of each direction (a loop each, few arrays a loop,
                     # non-negative indices: the loops vectorise), then the OR of the masked ones
                     if WR0:
-                        _wrapped_values(V0, prev[o + q0:], prev[o + p0:], g0, r0, c0, s0, e0, L)
+                        _wrapped_values(V0, prev[o + q0:], prev[o + p0:], g0, r0, c0, s0, e0, n)
                     else:
-                        _values(V0, prev[o + q0:], r0, c0, L)
+                        _values(V0, prev[o + q0:], r0, c0, n)
                     if WR1:
-                        _wrapped_values(V1, prev[o + q1:], prev[o + p1:], g1, r1, c1, s1, e1, L)
+                        _wrapped_values(V1, prev[o + q1:], prev[o + p1:], g1, r1, c1, s1, e1, n)
                     else:
-                        _values(V1, prev[o + q1:], r1, c1, L)
+                        _values(V1, prev[o + q1:], r1, c1, n)
                     if WR2:
-                        _wrapped_values(V2, prev[o + q2:], prev[o + p2:], g2, r2, c2, s2, e2, L)
+                        _wrapped_values(V2, prev[o + q2:], prev[o + p2:], g2, r2, c2, s2, e2, n)
                     else:
-                        _values(V2, prev[o + q2:], r2, c2, L)
+                        _values(V2, prev[o + q2:], r2, c2, n)
                     if WR3:
-                        _wrapped_values(V3, prev[o + q3:], prev[o + p3:], g3, r3, c3, s3, e3, L)
+                        _wrapped_values(V3, prev[o + q3:], prev[o + p3:], g3, r3, c3, s3, e3, n)
                     else:
-                        _values(V3, prev[o + q3:], r3, c3, L)
+                        _values(V3, prev[o + q3:], r3, c3, n)
                     if WR4:
-                        _wrapped_values(V4, prev[o + q4:], prev[o + p4:], g4, r4, c4, s4, e4, L)
+                        _wrapped_values(V4, prev[o + q4:], prev[o + p4:], g4, r4, c4, s4, e4, n)
                     else:
-                        _values(V4, prev[o + q4:], r4, c4, L)
+                        _values(V4, prev[o + q4:], r4, c4, n)
                     if WR5:
-                        _wrapped_values(V5, prev[o + q5:], prev[o + p5:], g5, r5, c5, s5, e5, L)
+                        _wrapped_values(V5, prev[o + q5:], prev[o + p5:], g5, r5, c5, s5, e5, n)
                     else:
-                        _values(V5, prev[o + q5:], r5, c5, L)
-                    nw = new[o:o + L]
-                    wb = b * L
-                    W0 = W[0, wb:wb + L]
-                    W1 = W[1, wb:wb + L]
-                    W2 = W[2, wb:wb + L]
-                    for j in range(L):
+                        _values(V5, prev[o + q5:], r5, c5, n)
+                    nw = new[o:o + n]
+                    W0 = W[0, wb:wb + n]
+                    W1 = W[1, wb:wb + n]
+                    W2 = W[2, wb:wb + n]
+                    for j in range(n):
                         nw[j] = (V0[j] & W0[j]) | (V1[j] & W1[j]) | (V2[j] & W2[j])
-                    W0 = W[3, wb:wb + L]
-                    W1 = W[4, wb:wb + L]
-                    W2 = W[5, wb:wb + L]
-                    for j in range(L):
+                    W0 = W[3, wb:wb + n]
+                    W1 = W[4, wb:wb + n]
+                    W2 = W[5, wb:wb + n]
+                    for j in range(n):
                         nw[j] |= (V3[j] & W0[j]) | (V4[j] & W1[j]) | (V5[j] & W2[j])
-                    # neurons, in cell order: a word's six neighbour words loaded once, its
-                    # fire bits gathered and ORed in once
-                    jl = -1
-                    fw = np.uint64(0)
-                    x0 = x1 = x2 = x3 = x4 = x5 = np.uint64(0)
-                    for k in range(nptr[b], nptr[b + 1]):
-                        c = np.int64(ncell[k])
-                        j = c >> 6
-                        if j != jl:
-                            if jl >= 0:
-                                nw[jl] |= fw
-                            fw = np.uint64(0)
-                            jl = j
-                            x0, x1, x2, x3, x4, x5 = V0[j], V1[j], V2[j], V3[j], V4[j], V5[j]
-                        bb = np.uint64(c & 63)
-                        x = (((x0 >> bb) & _ONE) | (((x1 >> bb) & _ONE) << _S1)
-                             | (((x2 >> bb) & _ONE) << _S2) | (((x3 >> bb) & _ONE) << _D3)
-                             | (((x4 >> bb) & _ONE) << _S4) | (((x5 >> bb) & _ONE) << _D5))
-                        xi = np.int64(x)
-                        s = pop6[xi & npos[k]] - pop6[xi & nneg[k]]
-                        a = min(max(np.int64(nacc[k]) + s + np.int64(ndrv[k]), AMIN), AMAX)
-                        f = np.int64(a > THR)                  # branch-free: firing is erratic
-                        nacc[k] = a * (np.int64(a >= RESET) & (1 - f))
-                        fw |= np.uint64(f) << bb
-                        for e in range(cin_ptr[k], cin_ptr[k + 1]):
-                            out[b, cin_ch[e]] += cin_mult[e] * (s - f)
-                    if jl >= 0:
-                        nw[jl] |= fw
-                    for e in range(nce):
-                        out[b, chan_k[e]] += chan_mult[e] * _popcount(new[o + chan_j[e]] & chan_mask[e])
+                    # neurons of the chunk, one entry of each array a neuron: the six bits at
+                    # its cell (one flat scratch array, constant offsets, unsigned indices),
+                    # the weighted sum and the acc's rule by table look-up (no branch), then
+                    # their fire bits ORed into the row
+                    k0, k1 = nptr[b0], nptr[b1]
+                    for k in range(k0, k1):
+                        pk = np.uint64(npk[k])
+                        jj = pk >> _S6
+                        bb = pk & _LOW6
+                        x = (((V[jj] >> bb) & _ONE) | (((V[V1_ + jj] >> bb) & _ONE) << _S1)
+                             | (((V[V2_ + jj] >> bb) & _ONE) << _S2)
+                             | (((V[V3_ + jj] >> bb) & _ONE) << _D3)
+                             | (((V[V4_ + jj] >> bb) & _ONE) << _S4)
+                             | (((V[V5_ + jj] >> bb) & _ONE) << _D5))
+                        sw = np.int64(sums[np.uint64(nsidx[k]) + x])
+                        i = np.uint64(np.int64(nacc[k]) + np.int64(ndrv[k]) + sw + ACC_OFFSET)
+                        nacc[k] = acc_next[i]
+                        nfire[k] = fire_next[i]
+                        if INPUT:
+                            nsum[k] = sw
+                    for k in range(k0, k1):
+                        pk = np.uint64(npk[k])
+                        nw[pk >> _S6] |= np.uint64(nfire[k]) << (pk & _LOW6)
+                    if INPUT:
+                        for k in range(k0, k1):
+                            for e in range(cin_ptr[k], cin_ptr[k + 1]):
+                                out[nmod[k], cin_ch[e]] += cin_mult[e] * (np.int64(nsum[k]) - np.int64(nfire[k]))
+                    for b in range(b0, b1):
+                        ob = pad + b * L
+                        for e in range(nce):
+                            out[b, chan_k[e]] += chan_mult[e] * _popcount(new[ob + chan_j[e]] & chan_mask[e])
             cur = 1 - cur
         return cur
 

@@ -5,11 +5,11 @@ dendrite signal is one bit, their rule an OR of masked neighbour bits, and the o
 that count are the neurons, a few percent of the box.  ``BitSignalState`` keeps each
 module's sig as a bit string (``engine._bitkernels``: the layout and the step), one
 ``uint64`` mask a direction and word from the golden model's fixed input weights
-(``engine.weights``), and the neurons as a list (cell, +1/-1 weight masks, acc, drive).
+(``engine.weights``), and the neurons as a list (cell, weight class, acc, drive).
 It has the methods and results of ``emulator.SignalState``; ``engine.SignalState`` picks it
 where it applies (``applies``): no dual axon and every starting sig 0 or 1.
 
-Memory: 6 mask bits, 2 sig bits and one byte of type and gate a cell, about 10 bytes a
+Memory: 6 mask bits, 2 sig bits and one byte of type and gate a cell, about 16 bytes a
 neuron; built ``CHUNK`` modules at a time, so the per-cell work arrays of the weights stay
 small whatever the batch.
 """
@@ -23,7 +23,7 @@ from machine.checks import check_int
 from machine.phenotype import NEURON
 # ------------------------------------------------------------------------------------------
 
-from ._bitkernels import bit_kernel, POP6
+from ._bitkernels import bit_kernel, weight_sums, weight_class, acc_tables
 from .weights import term_weights
 
 __all__ = ["BitSignalState"]
@@ -32,6 +32,12 @@ __all__ = ["BitSignalState"]
 CHUNK = 128
 #: module ranges a thread of a parallel state (so that a slow range does not hold the rest)
 RANGES_PER_THREAD = 4
+#: words a chunk of small modules spans at least (the kernel's loops run over a chunk)
+CHUNK_WORDS = 256
+
+
+#: the weighted sum of each weight class and neighbour pattern (``engine._bitkernels``)
+_SUMS = weight_sums()
 
 
 def _pack(bits, L):
@@ -72,7 +78,9 @@ class _Layout:
             q[6 + d], r[6 + d] = d1 // 64, d1 % 64
         self.q, self.r, self.rc = q, r, np.uint64(63) - r
         self.wrapped = tuple(wrapped)
-        self.geo = _pack(geo, self.L).reshape(6, self.L)
+        # modules a chunk of the kernel; the wrap masks repeated for a whole chunk
+        self.C = max(1, CHUNK_WORDS // self.L)
+        self.geo = np.ascontiguousarray(np.tile(_pack(geo, self.L).reshape(6, self.L), (1, self.C)))
         self.pad = int(np.abs(q).max()) + 2
         # channels: (word, mask, channel, multiplicity) entries; per cell its channels
         C = config.n_channels
@@ -95,8 +103,11 @@ class _Layout:
         self.inp_of_cell = np.full(N, -1, np.int64)
         self.inp_of_cell[config.input_indices] = np.arange(config.n_inputs)
         p = config.preset
-        numbers = (p.threshold, p.reset_below, p.acc_min, p.acc_max, self.wrapped)
+        numbers = (p.threshold, p.reset_below, p.acc_min, p.acc_max, self.wrapped,
+                   self.C * self.L, self.cell_counts is not None)
         self.kernels = (bit_kernel(*numbers), bit_kernel(*numbers, parallel=True))
+        self.sums = _SUMS
+        self.acc_next, self.fire_next = acc_tables(p.threshold, p.reset_below, p.acc_min, p.acc_max)
 
 
 class BitSignalState:
@@ -145,8 +156,9 @@ class BitSignalState:
         self._nmod = mod.astype(np.int32)
         self._ncell = cell.astype(np.int32)
         none = [np.zeros(0, np.int64)]
-        self._npos = np.concatenate([p[2] for p in parts] + none).astype(np.uint8)
-        self._nneg = np.concatenate([p[3] for p in parts] + none).astype(np.uint8)
+        pos = np.concatenate([p[2] for p in parts] + none)
+        neg = np.concatenate([p[3] for p in parts] + none)
+        self._nsidx = (64 * weight_class(pos, neg)).astype(np.uint16)
         self._nacc = np.ascontiguousarray(phenotype.acc[mod, cell], np.int8)
         self._ndrv = np.zeros(mod.size, np.int16)
         self._bufs = np.zeros((2, 2 * lay.pad + B * L), np.uint64)
@@ -159,6 +171,10 @@ class BitSignalState:
         """Per-module neuron ranges, the driven neurons and the input-counting entries."""
         lay, B = self._lay, self.n_modules
         self._nptr = np.searchsorted(self._nmod, np.arange(B + 1)).astype(np.int64)
+        self._npk = ((self._nmod.astype(np.int64) % lay.C) * (64 * lay.L)
+                     + self._ncell).astype(np.uint32)
+        self._nfire = np.zeros(self._ncell.size, np.uint8)
+        self._nsum = np.zeros(self._ncell.size if lay.cell_counts is not None else 0, np.int8)
         inp = lay.inp_of_cell[self._ncell] if self._ncell.size else np.zeros(0, np.int64)
         self._drv_neuron = np.flatnonzero(inp >= 0)
         self._drv_src = (self._nmod[self._drv_neuron].astype(np.int64) * self.config.n_inputs
@@ -178,8 +194,9 @@ class BitSignalState:
 
     def nbytes(self):
         """Bytes held by the state's arrays (masks, sig rows, type and gate, neurons)."""
-        arrays = (self._W, self._bufs, self._tg, self._nmod, self._ncell, self._npos,
-                  self._nneg, self._nacc, self._ndrv, self._nptr, self._drv_neuron,
+        arrays = (self._W, self._bufs, self._tg, self._nmod, self._ncell, self._npk,
+                  self._nsidx, self._nfire, self._nsum, self._nacc, self._ndrv, self._nptr,
+                  self._drv_neuron,
                   self._drv_src, self._cin_ptr, self._cin_ch, self._cin_mult)
         return int(sum(a.nbytes for a in arrays))
 
@@ -191,12 +208,13 @@ class BitSignalState:
             ranges = max(1, min(self.n_modules, RANGES_PER_THREAD * numba.get_num_threads()))
         else:
             ranges = 1
-        vbuf = np.zeros((ranges, 6, lay.L), np.uint64)
-        self._cur = lay.kernels[self.parallel](self._bufs, self._cur, lay.pad, lay.L, lay.q, lay.r, lay.rc,
-                               lay.geo, self._W, self._ncell, self._npos, self._nneg,
-                               self._nacc, self._ndrv, self._nptr, self._cin_ptr, self._cin_ch,
-                               self._cin_mult, lay.chan_j, lay.chan_mask, lay.chan_k,
-                               lay.chan_mult, POP6, vbuf, out, steps)
+        vbuf = np.zeros((ranges, 6 * lay.C * lay.L), np.uint64)
+        self._cur = lay.kernels[self.parallel](
+            self._bufs, self._cur, lay.pad, lay.L, lay.C, lay.q, lay.r, lay.rc, lay.geo, self._W,
+            self._nmod, self._npk, self._nsidx, self._nacc, self._ndrv, self._nptr,
+            self._cin_ptr, self._cin_ch, self._cin_mult, lay.chan_j, lay.chan_mask, lay.chan_k,
+            lay.chan_mult, lay.sums, lay.acc_next, lay.fire_next, vbuf, self._nfire, self._nsum,
+            out, steps)
         self.steps += steps
 
     def _sig(self):
@@ -258,7 +276,7 @@ class BitSignalState:
         new._cur = 0
         offs = np.cumsum([0] + [s.n_modules for s in states])
         new._nmod = np.concatenate([s._nmod + np.int32(o) for s, o in zip(states, offs)])
-        for name in ("_ncell", "_npos", "_nneg", "_nacc", "_ndrv"):
+        for name in ("_ncell", "_nsidx", "_nacc", "_ndrv"):
             setattr(new, name, np.concatenate([getattr(s, name) for s in states]))
         new.steps = first.steps
         new._index()
@@ -281,7 +299,7 @@ class BitSignalState:
         sel = np.concatenate([np.arange(self._nptr[m], self._nptr[m + 1]) for m in keep]
                              + [np.zeros(0, np.int64)]).astype(np.int64)
         new._nmod = np.repeat(np.arange(keep.size), counts).astype(np.int32)
-        for name in ("_ncell", "_npos", "_nneg", "_nacc", "_ndrv"):
+        for name in ("_ncell", "_nsidx", "_nacc", "_ndrv"):
             setattr(new, name, np.ascontiguousarray(getattr(self, name)[sel]))
         new._index()
         return new

@@ -97,6 +97,61 @@ def test_threads_and_concat_give_the_same_results(activity):
     assert cat.steps == g.steps
 
 
+@pytest.mark.parametrize("activity", ["fired", "input"])
+def test_chunks_of_modules_cross_over(activity):
+    """More modules than a kernel chunk holds (8x8x8: 8 words a module, 32 a chunk), a
+    last chunk part-full, serial and threaded, a select of an odd count, the largest drive
+    and written acc at both ends of its range (the acc table's edges)."""
+    from engine.bitplane import CHUNK_WORDS
+    cfg = io_config("codi-1bit", (8, 8, 8)).replace(neuron_activity=activity, drive_max=127)
+    B = 2 * (CHUNK_WORDS // 8) + 5
+    segs = random_chromosomes(cfg, B, np.random.default_rng(8), seed_probability=1.0)
+    grown = emulator.grow(cfg, segs).phenotype
+    rng = np.random.default_rng(9)
+    acc = rng.choice(np.array([cfg.preset.acc_min, cfg.preset.acc_max, -1, 0, 2, 3], np.int8),
+                     grown.acc.shape).astype(np.int8)
+    ph = Phenotype(grown.type, grown.gate, acc, grown.sig)
+    g = emulator.SignalState(cfg, ph, segs)
+    serial, par = BitSignalState(cfg, ph, segs), BitSignalState(cfg, ph, segs, parallel=True)
+    assert serial._lay.C * 2 < B
+    for k in range(3):
+        d = np.where(rng.random((B, cfg.n_inputs)) < 0.5, 127, rng.integers(0, 4, (B, cfg.n_inputs)))
+        want = g.burst(d, 7)
+        assert np.array_equal(serial.burst(d, 7), want), k
+        assert np.array_equal(par.burst(d, 7), want), k
+        assert_same_phenotype(serial.phenotype(), g.phenotype(), k)
+    assert_same_phenotype(par.phenotype(), g.phenotype())
+    keep = rng.integers(0, B, B - 3)
+    g, par = g.select(keep), par.select(keep)
+    d = rng.integers(0, 128, (keep.size, cfg.n_inputs))
+    assert np.array_equal(par.burst(d, 5), g.burst(d, 5))
+    assert_same_phenotype(par.phenotype(), g.phenotype(), "after select")
+
+
+def test_weight_and_acc_tables_against_the_rule():
+    """The kernel's look-up tables against the rule written out: every weight class and
+    neighbour pattern, every acc, sum and drive."""
+    from engine._bitkernels import weight_sums, weight_class, acc_tables, ACC_OFFSET
+    sums = weight_sums()
+    rng = np.random.default_rng(10)
+    for _ in range(300):
+        w = rng.integers(-1, 2, 6)
+        pos = sum(1 << d for d in range(6) if w[d] == 1)
+        neg = sum(1 << d for d in range(6) if w[d] == -1)
+        cls = int(weight_class([pos], [neg])[0])
+        for x in range(64):
+            assert sums[64 * cls + x] == sum(int(w[d]) for d in range(6) if (x >> d) & 1)
+    p = io_config("codi-1bit", (2, 2, 1)).preset
+    nxt, fire = acc_tables(p.threshold, p.reset_below, p.acc_min, p.acc_max)
+    for acc in range(-128, 128):
+        for s in range(-6, 7):
+            for drive in (0, 1, 5, 127):
+                a = min(max(acc + s + drive, p.acc_min), p.acc_max)
+                f = a > p.threshold
+                i = acc + s + drive + ACC_OFFSET
+                assert fire[i] == f and nxt[i] == (0 if f or a < p.reset_below else a)
+
+
 def test_auto_choice_and_refusals():
     cfg = io_config("codi-1bit", (4, 4, 2))
     segs = random_chromosomes(cfg, 2, np.random.default_rng(0))
