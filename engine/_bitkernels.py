@@ -20,7 +20,7 @@ in L1):
   bits ``v_d`` at the neuron give a 6-bit pattern ``x``; its weighted sum ``s`` (the
   ``+1`` and ``-1`` weights) is one look-up in ``weight_sums`` (64 entries for each of
   the 729 weight classes), ``acc' = sat(acc + s + drive)`` with fire and reset one look-up
-  in ``acc_tables``, so that the loop has no branch (firing is erratic); the fire bits are
+  in ``acc_table``, so that the loop has no branch (firing is erratic); the fire bits are
   then ORed into the new row;
 - channels: ``popcount(word & mask)`` of the module's channel words (a cell counted as
   often as its channel lists it), plus, for neurons counted by their input
@@ -43,7 +43,7 @@ from numba import prange
 
 from .jit import njit
 
-__all__ = ["bit_kernel", "weight_sums", "weight_class", "acc_tables"]
+__all__ = ["bit_kernel", "weight_sums", "weight_class", "acc_table"]
 
 _ONE = np.uint64(1)
 _M1 = np.uint64(0x5555555555555555)
@@ -51,7 +51,7 @@ _M2 = np.uint64(0x3333333333333333)
 _M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
 _S1, _S2, _D3, _S4, _D5, _S8, _S16, _S32 = (np.uint64(v) for v in (1, 2, 3, 4, 5, 8, 16, 32))
 _LOW7 = np.uint64(0x7F)
-_S6, _LOW6 = np.uint64(6), np.uint64(63)
+_S6, _LOW6, _LOW32 = np.uint64(6), np.uint64(63), np.uint64(0xFFFFFFFF)
 #: ``acc_tables``' index of acc + s + drive = 0 (acc down to -128, s down to -6) and its size
 #: (acc up to 127, s up to 6, drive up to 127)
 ACC_OFFSET = 134
@@ -93,12 +93,13 @@ def weight_class(pos, neg):
     return ((p + 2 * m) * 3 ** d).sum(1)
 
 
-def acc_tables(threshold, reset_below, acc_min, acc_max):
-    """``(acc_next, fire_next)``, indexed by ``acc + s + drive + ACC_OFFSET`` for any int8
-    acc, ``|s| <= 6`` and drive 0..127: the golden model's saturate, fire and reset."""
+def acc_table(threshold, reset_below, acc_min, acc_max):
+    """``(ACC_SPAN,)`` int16, indexed by ``acc + s + drive + ACC_OFFSET`` for any int8 acc,
+    ``|s| <= 6`` and drive 0..127: twice the new acc plus the fire bit (the golden model's
+    saturate, fire and reset)."""
     a = np.clip(np.arange(-ACC_OFFSET, ACC_SPAN - ACC_OFFSET), acc_min, acc_max)
     fire = a > threshold
-    return (np.where(fire | (a < reset_below), 0, a).astype(np.int8), fire.astype(np.uint8))
+    return (2 * np.where(fire | (a < reset_below), 0, a) + fire).astype(np.int16)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -139,20 +140,20 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
     V1_, V2_, V3_, V4_, V5_ = (np.uint64(d * CW_) for d in range(1, 6))
 
     @njit(cache=True, nogil=True, parallel=PARALLEL)
-    def bit_burst(bufs, cur, pad, L, C, q, r, rc, geo, W, nmod, npk, nsidx, nacc, ndrv, nptr,
+    def bit_burst(bufs, cur, pad, L, C, q, r, rc, geo, W, nmod, nstat, nacc, ndrv, nptr,
                   cin_ptr, cin_ch, cin_mult, chan_j, chan_mask, chan_k, chan_mult, sums,
-                  acc_next, fire_next, vbuf, nfire, nsum, out, steps):
+                  acc_step, vbuf, nfire, nsum, out, steps):
         """Run ``steps`` steps from ``bufs[cur]``; returns the row holding the new state.
 
         Modules go ``C`` at a time (a chunk: ``C * L <= CW`` words in one run of each
         loop).  ``q[t], r[t], rc[t]``: the shift of term t (t = d: the first shift of
         direction d; t = 6 + d: its shift across the wrap) as word and bit offsets;
         ``geo (6, C * L)`` the wrap masks of a chunk; ``W (6, B * L)``; neurons (sorted by
-        module and cell): ``nmod``, ``npk`` (bit in its chunk), ``nsidx`` (64 times its
-        weight class), ``nacc`` (updated in place), ``ndrv``, ``nptr (B + 1)`` (each
-        module's first neuron); ``sums[nsidx + x]``: the weighted input of the 6-bit
-        neighbour pattern x; ``acc_next``/``fire_next[acc + s + drive + ACC_OFFSET]``: the
-        new acc and the fire bit; ``cin_*``: per neuron (``cin_ptr``) the channels that
+        module and cell): ``nmod``, ``nstat`` (its bit in the chunk, and 64 times its
+        weight class above bit 32), ``nacc`` (updated in place), ``ndrv``, ``nptr (B + 1)``
+        (each module's first neuron); ``sums[64 * class + x]``: the weighted input of the
+        6-bit neighbour pattern x; ``acc_step[acc + s + drive + ACC_OFFSET]``: twice the
+        new acc plus the fire bit; ``cin_*``: per neuron (``cin_ptr``) the channels that
         count its input; ``chan_*``: the channel words of a module; scratch: ``vbuf
         (ranges, 6 * CW)`` (one per range of chunks), ``nfire`` and ``nsum`` (one entry a
         neuron); ``out (B, channels)`` receives the channel sums (added).
@@ -224,25 +225,26 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
                     # its cell (one flat scratch array, constant offsets, unsigned indices),
                     # the weighted sum and the acc's rule by table look-up (no branch), then
                     # their fire bits ORed into the row
-                    k0, k1 = nptr[b0], nptr[b1]
+                    k0, k1 = np.uint64(nptr[b0]), np.uint64(nptr[b1])
                     for k in range(k0, k1):
-                        pk = np.uint64(npk[k])
-                        jj = pk >> _S6
-                        bb = pk & _LOW6
+                        st = nstat[k]
+                        jj = (st & _LOW32) >> _S6
+                        bb = st & _LOW6
                         x = (((V[jj] >> bb) & _ONE) | (((V[V1_ + jj] >> bb) & _ONE) << _S1)
                              | (((V[V2_ + jj] >> bb) & _ONE) << _S2)
                              | (((V[V3_ + jj] >> bb) & _ONE) << _D3)
                              | (((V[V4_ + jj] >> bb) & _ONE) << _S4)
                              | (((V[V5_ + jj] >> bb) & _ONE) << _D5))
-                        sw = np.int64(sums[np.uint64(nsidx[k]) + x])
-                        i = np.uint64(np.int64(nacc[k]) + np.int64(ndrv[k]) + sw + ACC_OFFSET)
-                        nacc[k] = acc_next[i]
-                        nfire[k] = fire_next[i]
+                        sw = np.int64(sums[(st >> _S32) + x])
+                        v = np.int64(acc_step[np.uint64(np.int64(nacc[k]) + np.int64(ndrv[k]) + sw
+                                                        + ACC_OFFSET)])
+                        nacc[k] = v >> 1
+                        nfire[k] = v & 1
                         if INPUT:
                             nsum[k] = sw
                     for k in range(k0, k1):
-                        pk = np.uint64(npk[k])
-                        nw[pk >> _S6] |= np.uint64(nfire[k]) << (pk & _LOW6)
+                        st = nstat[k]
+                        nw[(st & _LOW32) >> _S6] |= np.uint64(nfire[k]) << (st & _LOW6)
                     if INPUT:
                         for k in range(k0, k1):
                             for e in range(cin_ptr[k], cin_ptr[k + 1]):

@@ -23,7 +23,7 @@ from machine.checks import check_int
 from machine.phenotype import NEURON
 # ------------------------------------------------------------------------------------------
 
-from ._bitkernels import bit_kernel, weight_sums, weight_class, acc_tables
+from ._bitkernels import bit_kernel, weight_sums, weight_class, acc_table
 from .weights import term_weights
 
 __all__ = ["BitSignalState"]
@@ -78,8 +78,11 @@ class _Layout:
             q[6 + d], r[6 + d] = d1 // 64, d1 % 64
         self.q, self.r, self.rc = q, r, np.uint64(63) - r
         self.wrapped = tuple(wrapped)
-        # modules a chunk of the kernel; the wrap masks repeated for a whole chunk
-        self.C = max(1, CHUNK_WORDS // self.L)
+        # modules a chunk of the kernel (its scratch rows CW words, the same for every
+        # module up to CHUNK_WORDS words, so that one compiled kernel serves them all); the
+        # wrap masks repeated for a whole chunk
+        self.CW = max(CHUNK_WORDS, self.L)
+        self.C = self.CW // self.L
         self.geo = np.ascontiguousarray(np.tile(_pack(geo, self.L).reshape(6, self.L), (1, self.C)))
         self.pad = int(np.abs(q).max()) + 2
         # channels: (word, mask, channel, multiplicity) entries; per cell its channels
@@ -104,10 +107,10 @@ class _Layout:
         self.inp_of_cell[config.input_indices] = np.arange(config.n_inputs)
         p = config.preset
         numbers = (p.threshold, p.reset_below, p.acc_min, p.acc_max, self.wrapped,
-                   self.C * self.L, self.cell_counts is not None)
+                   self.CW, self.cell_counts is not None)
         self.kernels = (bit_kernel(*numbers), bit_kernel(*numbers, parallel=True))
         self.sums = _SUMS
-        self.acc_next, self.fire_next = acc_tables(p.threshold, p.reset_below, p.acc_min, p.acc_max)
+        self.acc_step = acc_table(p.threshold, p.reset_below, p.acc_min, p.acc_max)
 
 
 class BitSignalState:
@@ -171,8 +174,9 @@ class BitSignalState:
         """Per-module neuron ranges, the driven neurons and the input-counting entries."""
         lay, B = self._lay, self.n_modules
         self._nptr = np.searchsorted(self._nmod, np.arange(B + 1)).astype(np.int64)
-        self._npk = ((self._nmod.astype(np.int64) % lay.C) * (64 * lay.L)
-                     + self._ncell).astype(np.uint32)
+        # each neuron's bit in its chunk, and 64 times its weight class above bit 32
+        self._nstat = (((self._nmod.astype(np.int64) % lay.C) * (64 * lay.L) + self._ncell)
+                       | (self._nsidx.astype(np.int64) << 32)).astype(np.uint64)
         self._nfire = np.zeros(self._ncell.size, np.uint8)
         self._nsum = np.zeros(self._ncell.size if lay.cell_counts is not None else 0, np.int8)
         inp = lay.inp_of_cell[self._ncell] if self._ncell.size else np.zeros(0, np.int64)
@@ -194,7 +198,7 @@ class BitSignalState:
 
     def nbytes(self):
         """Bytes held by the state's arrays (masks, sig rows, type and gate, neurons)."""
-        arrays = (self._W, self._bufs, self._tg, self._nmod, self._ncell, self._npk,
+        arrays = (self._W, self._bufs, self._tg, self._nmod, self._ncell, self._nstat,
                   self._nsidx, self._nfire, self._nsum, self._nacc, self._ndrv, self._nptr,
                   self._drv_neuron,
                   self._drv_src, self._cin_ptr, self._cin_ch, self._cin_mult)
@@ -208,13 +212,12 @@ class BitSignalState:
             ranges = max(1, min(self.n_modules, RANGES_PER_THREAD * numba.get_num_threads()))
         else:
             ranges = 1
-        vbuf = np.zeros((ranges, 6 * lay.C * lay.L), np.uint64)
+        vbuf = np.zeros((ranges, 6 * lay.CW), np.uint64)
         self._cur = lay.kernels[self.parallel](
             self._bufs, self._cur, lay.pad, lay.L, lay.C, lay.q, lay.r, lay.rc, lay.geo, self._W,
-            self._nmod, self._npk, self._nsidx, self._nacc, self._ndrv, self._nptr,
-            self._cin_ptr, self._cin_ch, self._cin_mult, lay.chan_j, lay.chan_mask, lay.chan_k,
-            lay.chan_mult, lay.sums, lay.acc_next, lay.fire_next, vbuf, self._nfire, self._nsum,
-            out, steps)
+            self._nmod, self._nstat, self._nacc, self._ndrv, self._nptr, self._cin_ptr,
+            self._cin_ch, self._cin_mult, lay.chan_j, lay.chan_mask, lay.chan_k, lay.chan_mult,
+            lay.sums, lay.acc_step, vbuf, self._nfire, self._nsum, out, steps)
         self.steps += steps
 
     def _sig(self):

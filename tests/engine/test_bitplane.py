@@ -131,7 +131,7 @@ def test_chunks_of_modules_cross_over(activity):
 def test_weight_and_acc_tables_against_the_rule():
     """The kernel's look-up tables against the rule written out: every weight class and
     neighbour pattern, every acc, sum and drive."""
-    from engine._bitkernels import weight_sums, weight_class, acc_tables, ACC_OFFSET
+    from engine._bitkernels import weight_sums, weight_class, acc_table, ACC_OFFSET
     sums = weight_sums()
     rng = np.random.default_rng(10)
     for _ in range(300):
@@ -142,14 +142,14 @@ def test_weight_and_acc_tables_against_the_rule():
         for x in range(64):
             assert sums[64 * cls + x] == sum(int(w[d]) for d in range(6) if (x >> d) & 1)
     p = io_config("codi-1bit", (2, 2, 1)).preset
-    nxt, fire = acc_tables(p.threshold, p.reset_below, p.acc_min, p.acc_max)
+    step = acc_table(p.threshold, p.reset_below, p.acc_min, p.acc_max).astype(np.int64)
     for acc in range(-128, 128):
         for s in range(-6, 7):
             for drive in (0, 1, 5, 127):
                 a = min(max(acc + s + drive, p.acc_min), p.acc_max)
                 f = a > p.threshold
                 i = acc + s + drive + ACC_OFFSET
-                assert fire[i] == f and nxt[i] == (0 if f or a < p.reset_below else a)
+                assert step[i] == 2 * (0 if f or a < p.reset_below else a) + f
 
 
 def test_auto_choice_and_refusals():
