@@ -43,7 +43,13 @@ from numba import prange
 
 from .jit import njit
 
-__all__ = ["bit_kernel", "weight_sums", "weight_class", "acc_table"]
+# --- golden-model names (kept in one block) ---------------------------------------------
+from machine.phenotype import NEURON
+# ------------------------------------------------------------------------------------------
+
+NEURON_TYPE = int(NEURON)
+
+__all__ = ["bit_kernel", "bit_masks", "weight_sums", "weight_class", "acc_table"]
 
 _ONE = np.uint64(1)
 _M1 = np.uint64(0x5555555555555555)
@@ -74,6 +80,54 @@ def bit_kernel(threshold, reset_below, acc_min, acc_max, wrapped, chunk_words,
     if k is None:
         k = _kernels[key] = _make_bit_kernel(*key)
     return k
+
+
+@njit(cache=True, nogil=True)
+def bit_masks(typ, gate, sign, use_sign, tables, K, term_d, term_delta, term_valid, L, W, npos,
+              nneg):
+    """The golden model's fixed input weights (``engine.weights.term_weights``, the same
+    numbers cell by cell) as bit masks: ``W[d]`` (6, B * L) gets the bit of every
+    non-neuron cell with a non-zero weight from d; a neuron's ``+1`` and ``-1`` directions
+    go to ``npos``/``nneg`` (B, N) as 6-bit masks.
+
+    ``typ``/``gate``/``sign`` (B, N) (``sign`` read where ``use_sign``); ``tables[d, kc *
+    K + kn]`` the weight a cell of key kc takes from its neighbour of key kn in direction d
+    (key = type * 7 + min(gate, 6), any other type blank); term t: direction ``term_d[t]``,
+    neighbour ``c + term_delta[t]`` for the cells where ``term_valid[c, t]``.
+    """
+    B, N = typ.shape
+    T = term_d.shape[0]
+    P = 0
+    for i in range(T):
+        P = max(P, abs(term_delta[i]))
+    key = np.zeros(N + 2 * P, np.int64)          # key 0 (blank) beyond the module's cells
+    acc = np.zeros(6, np.uint64)
+    for b in range(B):
+        for c in range(N):
+            t = np.int64(typ[b, c])
+            key[P + c] = (t if t <= 3 else 0) * 7 + min(np.int64(gate[b, c]), 6)
+        for j in range((N + 63) // 64):
+            acc[:] = 0
+            for c in range(64 * j, min(64 * j + 64, N)):
+                kc = key[P + c] * K
+                neuron = np.int64(key[P + c] // 7 == NEURON_TYPE)
+                flip = np.int64(sign[b, c]) if use_sign else np.int64(63)
+                mpos = np.int64(0)
+                mneg = np.int64(0)
+                for i in range(T):
+                    d = term_d[i]
+                    w = np.int64(tables[d, kc + key[P + c + term_delta[i]]]) * np.int64(term_valid[c, i])
+                    # a neuron's sign bit 0: the weight negated
+                    w *= 1 - 2 * (neuron & (1 - ((flip >> d) & 1)))
+                    mpos |= np.int64(w > 0) << d
+                    mneg |= np.int64(w < 0) << d
+                m = (mpos | mneg) * (1 - neuron)
+                for d in range(6):
+                    acc[d] |= np.uint64((m >> d) & 1) << np.uint64(c & 63)
+                npos[b, c] = mpos * neuron
+                nneg[b, c] = mneg * neuron
+            for d in range(6):
+                W[d, b * L + j] = acc[d]
 
 
 def weight_sums():

@@ -10,8 +10,9 @@ It has the methods and results of ``emulator.SignalState``; ``engine.SignalState
 where it applies (``applies``): no dual axon and every starting sig 0 or 1.
 
 Memory: 6 mask bits, 2 sig bits and one byte of type and gate a cell, about 16 bytes a
-neuron; built ``CHUNK`` modules at a time, so the per-cell work arrays of the weights stay
-small whatever the batch.
+neuron; the masks are built by a compiled loop over cells and shift terms
+(``engine._bitkernels.bit_masks``, the golden model's weights cell by cell), whose only
+work arrays are the neurons' two 6-bit masks, a byte each a cell while building.
 """
 
 import numpy as np
@@ -23,13 +24,11 @@ from machine.checks import check_int
 from machine.phenotype import NEURON
 # ------------------------------------------------------------------------------------------
 
-from ._bitkernels import bit_kernel, weight_sums, weight_class, acc_table
-from .weights import term_weights
+from ._bitkernels import bit_kernel, bit_masks, weight_sums, weight_class, acc_table
+from .weights import pair_tables
 
 __all__ = ["BitSignalState"]
 
-#: modules whose weights are derived at once while building
-CHUNK = 128
 #: module ranges a thread of a parallel state (so that a slow range does not hold the rest)
 RANGES_PER_THREAD = 4
 #: words a chunk of small modules spans at least (the kernel's loops run over a chunk)
@@ -103,6 +102,14 @@ class _Layout:
         self.chan_k = np.array([e[2] for e in ent], np.int64)
         self.chan_mult = np.array([e[3] for e in ent], np.int64)
         self.cell_counts = counts if config.neuron_activity is NeuronActivity.INPUT else None
+        # the weights' terms for bit_masks: direction, delta and where each applies
+        outside = box.outside_mask()
+        terms = box.shift_terms()
+        self.term_d = np.array([d for d, _, _ in terms], np.int64)
+        self.term_delta = np.array([delta for _, delta, _ in terms], np.int64)
+        self.term_valid = np.ascontiguousarray(np.stack(
+            [(((outside >> d) & 1) == 0) if m is None else m for d, _, m in terms], 1), np.uint8)
+        self.tables, self.K = pair_tables(config.preset.dual_axon)
         self.inp_of_cell = np.full(N, -1, np.int64)
         self.inp_of_cell[config.input_indices] = np.arange(config.n_inputs)
         p = config.preset
@@ -136,32 +143,18 @@ class BitSignalState:
         L = lay.L
         self._tg = (typ | (gate << 2)).astype(np.uint8)                   # (B, N)
         W = np.zeros((6, B * L), np.uint64)
-        parts = []
-        for b0 in range(0, B, CHUNK):
-            b1 = min(B, b0 + CHUNK)
-            t = np.ascontiguousarray(typ[b0:b1].T)
-            g = np.ascontiguousarray(gate[b0:b1].T).astype(np.int64)
-            sign = ((np.ascontiguousarray(seg[b0:b1].T) >> 7) & 0x3F).astype(np.int64) \
-                if config.preset.sign_mask else None
-            neuron = t == NEURON                                          # (N, b)
-            wn = np.zeros(neuron.shape + (6,), np.int8)
-            for d, _, w in term_weights(config, t, g, sign):
-                bits = (w != 0) & ~neuron
-                W[d, b0 * L:b1 * L] |= _pack(bits.T, L)
-                wn[..., d] += w
-            mod, cell = np.nonzero(neuron.T)                             # module-major
-            w6 = wn[cell, mod] if cell.size else np.zeros((0, 6), np.int8)
-            bitv = (1 << np.arange(6))
-            parts.append((mod + b0, cell, ((w6 > 0) * bitv).sum(1), ((w6 < 0) * bitv).sum(1)))
+        npos = np.zeros((B, N), np.uint8)
+        nneg = np.zeros((B, N), np.uint8)
+        sign = seg if config.preset.sign_mask else np.zeros((1, 1), np.uint16)
+        bit_masks(np.ascontiguousarray(typ), np.ascontiguousarray(gate),
+                  np.ascontiguousarray(sign >> 7 if config.preset.sign_mask else sign),
+                  bool(config.preset.sign_mask), lay.tables, lay.K, lay.term_d, lay.term_delta,
+                  lay.term_valid, L, W, npos, nneg)
         self._W = W
-        mod = np.concatenate([p[0] for p in parts] + [np.zeros(0, np.int64)])
-        cell = np.concatenate([p[1] for p in parts] + [np.zeros(0, np.int64)])
+        mod, cell = np.nonzero(typ == NEURON)                             # module-major
         self._nmod = mod.astype(np.int32)
         self._ncell = cell.astype(np.int32)
-        none = [np.zeros(0, np.int64)]
-        pos = np.concatenate([p[2] for p in parts] + none)
-        neg = np.concatenate([p[3] for p in parts] + none)
-        self._nsidx = (64 * weight_class(pos, neg)).astype(np.uint16)
+        self._nsidx = (64 * weight_class(npos[mod, cell], nneg[mod, cell])).astype(np.uint16)
         self._nacc = np.ascontiguousarray(phenotype.acc[mod, cell], np.int8)
         self._ndrv = np.zeros(mod.size, np.int16)
         self._bufs = np.zeros((2, 2 * lay.pad + B * L), np.uint64)

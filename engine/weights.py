@@ -10,7 +10,7 @@ import numpy as np
 
 from machine.phenotype import NEURON, AXON, DENDRITE
 
-__all__ = ["term_weights"]
+__all__ = ["term_weights", "pair_tables"]
 
 
 def _pair_tables(dual_axon):
@@ -39,6 +39,15 @@ def _pair_tables(dual_axon):
 
 
 _TABLES = {}
+
+
+def pair_tables(dual_axon):
+    """``(tables (6, K * K) int8, K)``: ``_pair_tables``' weights, one row a direction."""
+    dual = bool(dual_axon)
+    if dual not in _TABLES:
+        _TABLES[dual] = _pair_tables(dual)
+    tables, K = _TABLES[dual]
+    return np.ascontiguousarray(np.stack(tables)), K
 
 
 def term_weights(config, typ, gate, sign):

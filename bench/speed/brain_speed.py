@@ -16,7 +16,8 @@ after a small brain of the same preset has compiled the kernels (not counted):
 - ``bytes_per_module`` / ``bytes_per_cell``: the process's resident memory growth for the
   brain (resident memory before and after: genotype, state and the connection table);
 - ``brain_steps_per_s`` and ``cell_updates_per_s`` (``M * N * steps`` per brain step),
-  with their ratios to the CBM's 300 brain steps/s and 1.3e11 cell updates/s.
+  with their ratios to the CBM's 300 brain steps/s and 1.3e11 cell updates/s (timed after
+  one untimed brain step), and the machine's load (``load_avg_1min``: other jobs share it).
 
 The 32,768-module brain of the issue is extrapolated from these (time and memory grow
 linearly in ``M``) unless it fits: the last line, JSON, says which.
@@ -83,6 +84,7 @@ def measure(size, preset, modules, fan_in, steps, brain_steps, seed):
     state_bytes = sum(g.state.nbytes() for g in state.groups if hasattr(g.state, "nbytes"))
     N = brain.modules[0].config.n_cells
     ext = np.ones(1, np.int64)
+    state.step(ext)                                           # first call: caches warm
     dt_run, _ = benchlib.timed(lambda: [state.step(ext) for _ in range(brain_steps)])
     per_s = brain_steps / dt_run
     updates = per_s * modules * N * steps
@@ -93,6 +95,7 @@ def measure(size, preset, modules, fan_in, steps, brain_steps, seed):
             "bytes_per_module": grown / modules, "bytes_per_cell": grown / (modules * N),
             "state_bytes_per_module": state_bytes / modules, "threads": numba.get_num_threads(),
             "brain_steps": brain_steps, "brain_steps_per_s": per_s, "cell_updates_per_s": updates,
+            "load_avg_1min": round(os.getloadavg()[0], 2),
             "vs_cbm_steps": per_s / CBM_STEPS_PER_S, "vs_cbm_updates": updates / CBM_UPDATES_PER_S}
 
 
@@ -124,7 +127,8 @@ def main(argv=None):
               f"{r['state_bytes_per_module'] / 1e6:.3f} MB), {r['threads']} threads: "
               f"{r['brain_steps_per_s']:.2f} brain "
               f"steps/s = {r['cell_updates_per_s']:.2e} cell updates/s "
-              f"({r['vs_cbm_steps']:.3f} x the CBM's steps/s, {r['vs_cbm_updates']:.4f} x its updates/s)")
+              f"({r['vs_cbm_steps']:.3f} x the CBM's steps/s, {r['vs_cbm_updates']:.4f} x its updates/s; "
+              f"load {r['load_avg_1min']})")
         sys.stdout.flush()
     big = [r for r in results if r["cells_per_module"] == 24 ** 3]
     extrapolated = None

@@ -11,13 +11,17 @@ on the same chromosomes):
 The engine's signaling is the state ``engine.SignalState`` picks: the bit-parallel one
 (``engine.bitplane``) for codi-1bit, the byte kernel for cho-song (its signals are -1/0/1);
 for codi-1bit the byte kernel (``kernel="bytes"``, the previous engine) is timed too
-(``bytes``), so the bit kernel's gain over it is measured in the same run.
+(``bytes``), so the bit kernel's gain over it is measured in the same run, and, where
+numba has more than one thread (``NUMBA_NUM_THREADS``), the bit state with its chunks of
+modules on the threads (``threads``: ``BitSignalState(parallel=True)``, as ``engine.brain``
+runs it; one module is one chunk, so only the batches can gain).
 
 Inputs are the x = 0 face (all driven with 1), the channel is the top face; every timed
 burst has as many cell updates as the batch's (more steps for the single modules).  A signaling
 cell update is one cell of the box (blank or not) for one step; a growth cell update is one
 cell for one tick of its own module (``sum over modules of N * ticks``: a module that stops
-early is not counted for the ticks it does not run).  Figures are medians of several
+early is not counted for the ticks it does not run).  The JSON's ``load_avg_1min`` is the
+machine's load before and after the run (other jobs share the cores).  Figures are medians of several
 repeats, with warm kernels (compile time excluded, reported apart as ``jit_compile_s``: the
 first-run compile with an empty cache, measured in a fresh process).  Before timing, the
 engine is checked bit-identical to the golden model on each benchmarked workload (growth
@@ -45,6 +49,7 @@ from machine.presets import EARLIER_SEED_PROBABILITY  # noqa: E402
 
 import engine  # noqa: E402
 from engine.signaling import ByteSignalState  # noqa: E402
+from engine.bitplane import BitSignalState  # noqa: E402
 
 WORKLOADS = (("batch", "cho-song", "8x8x8", 100), ("24", "codi-1bit", "24x24x24", 1),
              ("16", "codi-1bit", "16x16x16", 1), ("batch_codi", "codi-1bit", "8x8x8", 100))
@@ -110,6 +115,9 @@ def bench(preset, size, batch, steps, repeats, golden=True, seed=0):
     models = [("engine", engine.grow, engine.SignalState)]
     if not cfg.preset.dual_axon:
         models.append(("bytes", engine.grow, ByteSignalState))
+        if numba.get_num_threads() > 1:
+            models.append(("threads", engine.grow,
+                           lambda *a: BitSignalState(*a, parallel=True)))
     if golden:
         models.append(("golden", emulator.grow, emulator.SignalState))
     for name, grow, make in models:
@@ -131,6 +139,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.pin is not None:
         os.sched_setaffinity(0, {args.pin})
+    load_before = os.getloadavg()[0]                 # the machine is shared: say how busy
     repeats = 15 if args.quick else 41
     steps = 500 if args.quick else 2000
     with tempfile.TemporaryDirectory() as tmp:
@@ -161,6 +170,11 @@ def main(argv=None):
             print(f"  bytes:  signaling {r['steps']} steps {y['signal_s'] * 1e3:.2f} ms = "
                   f"{y['signal_cups']:.3g} cell updates/s (the byte kernel; bits / bytes "
                   f"{e['signal_cups'] / y['signal_cups']:.2f}x)")
+        if "threads" in r:
+            y = r["threads"]
+            print(f"  threads: signaling {r['steps']} steps {y['signal_s'] * 1e3:.2f} ms = "
+                  f"{y['signal_cups']:.3g} cell updates/s on {numba.get_num_threads()} threads "
+                  f"({y['signal_cups'] / e['signal_cups']:.2f}x one thread)")
         print(f"  engine / golden: growth {e['growth_cups'] / g['growth_cups']:.1f}x, "
               f"signaling {e['signal_cups'] / g['signal_cups']:.1f}x")
     out = {}
@@ -179,12 +193,16 @@ def main(argv=None):
             out[f"bytes_signal_cups_{key}"] = round(y["signal_cups"])
             out[f"bits_over_bytes_{key}"] = round(results[key]["engine"]["signal_cups"] / y["signal_cups"], 2)
     for key in results:
+        if "threads" in results[key]:
+            out[f"threads_signal_cups_{key}"] = round(results[key]["threads"]["signal_cups"])
+    for key in results:
         e, g = results[key]["engine"], results[key]["golden"]
         out[f"signal_speedup_{key}"] = round(e["signal_cups"] / g["signal_cups"], 2)
         out[f"growth_speedup_{key}"] = round(e["growth_cups"] / g["growth_cups"], 2)
     out["growth_cups_16"] = round(results["16"]["engine"]["growth_cups"])
     out["growth_cups_batch_codi"] = round(results["batch_codi"]["engine"]["growth_cups"])
     out["numba_threads"] = numba.get_num_threads()
+    out["load_avg_1min"] = [round(load_before, 2), round(os.getloadavg()[0], 2)]
     out["jit_compile_s"] = round(cold["cho-song"] + cold["codi-1bit"], 2)
     out["jit_compile_s_cho_song"] = round(cold["cho-song"], 2)
     out["jit_compile_s_codi_1bit"] = round(cold["codi-1bit"], 2)
