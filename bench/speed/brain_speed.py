@@ -16,7 +16,8 @@ after a small brain of the same preset has compiled the kernels (not counted):
 - ``bytes_per_module`` / ``bytes_per_cell``: the process's resident memory growth for the
   brain (resident memory before and after: genotype, state and the connection table);
 - ``brain_steps_per_s`` and ``cell_updates_per_s`` (``M * N * steps`` per brain step),
-  with their ratios to the CBM's 300 brain steps/s and 1.3e11 cell updates/s.
+  with their ratios to the CBM's 300 brain steps/s and 1.3e11 cell updates/s (timed after
+  one untimed brain step), and the machine's load (``load_avg_1min``: other jobs share it).
 
 The 32,768-module brain of the issue is extrapolated from these (time and memory grow
 linearly in ``M``) unless it fits: the last line, JSON, says which.
@@ -39,6 +40,8 @@ from machine.config import face_centre_io  # noqa: E402
 CBM_STEPS_PER_S = 300
 CBM_UPDATES_PER_S = 1.3e11
 CBM_MODULES = 32768
+#: chromosomes drawn at once (the generator holds 48 bytes a cell while drawing)
+CHROMOSOME_CHUNK = 256
 
 
 def _rss_bytes():
@@ -58,8 +61,11 @@ def random_brain(size, preset, modules, fan_in, steps, seed):
     inputs, channels, names = face_centre_io(size)
     cfg = MachineConfig(size, preset, input_cells=inputs[:fan_in], channels=channels,
                         channel_names=names)
-    segs = random_chromosomes(cfg, modules, seed)
-    mods = [BrainModule(f"m{m}", cfg, segs[m]) for m in range(modules)]
+    mods = []
+    for k in range(0, modules, CHROMOSOME_CHUNK):          # chunks: the generator's floats
+        segs = random_chromosomes(cfg, min(CHROMOSOME_CHUNK, modules - k),
+                                  np.random.default_rng([seed, k]))
+        mods += [BrainModule(f"m{k + m}", cfg, segs[m]) for m in range(segs.shape[0])]
     conns = [Connection(int(rng.integers(modules)), int(rng.integers(cfg.n_channels)), m, i)
              for m in range(modules) for i in range(cfg.n_inputs) if (m, i) != (0, 0)]
     return Brain(mods, conns, [ExternalInput("x", ((0, 0),))], [ExternalOutput("y", 0, 0)],
@@ -67,15 +73,18 @@ def random_brain(size, preset, modules, fan_in, steps, seed):
 
 
 def measure(size, preset, modules, fan_in, steps, brain_steps, seed):
+    import numba
     import engine.brain as eb
 
     rss0 = _rss_bytes()
     brain = random_brain(size, preset, modules, fan_in, steps, seed)
     dt_grow, state = benchlib.timed(eb.BrainState, brain)
     rss1 = _rss_bytes()
-    ticks = sum(int(np.asarray(g.growth.ticks).sum()) for g in state.groups)
+    ticks = sum(int(np.asarray(g.ticks).sum()) for g in state.groups)
+    state_bytes = sum(g.state.nbytes() for g in state.groups if hasattr(g.state, "nbytes"))
     N = brain.modules[0].config.n_cells
     ext = np.ones(1, np.int64)
+    state.step(ext)                                           # first call: caches warm
     dt_run, _ = benchlib.timed(lambda: [state.step(ext) for _ in range(brain_steps)])
     per_s = brain_steps / dt_run
     updates = per_s * modules * N * steps
@@ -84,7 +93,9 @@ def measure(size, preset, modules, fan_in, steps, brain_steps, seed):
             "cells_per_module": N, "fan_in": fan_in, "steps": steps,
             "grow_s": round(dt_grow, 3), "growth_updates_per_s": N * ticks / dt_grow,
             "bytes_per_module": grown / modules, "bytes_per_cell": grown / (modules * N),
+            "state_bytes_per_module": state_bytes / modules, "threads": numba.get_num_threads(),
             "brain_steps": brain_steps, "brain_steps_per_s": per_s, "cell_updates_per_s": updates,
+            "load_avg_1min": round(os.getloadavg()[0], 2),
             "vs_cbm_steps": per_s / CBM_STEPS_PER_S, "vs_cbm_updates": updates / CBM_UPDATES_PER_S}
 
 
@@ -111,10 +122,13 @@ def main(argv=None):
         r = measure(size, preset, m, args.fan_in, args.steps, args.brain_steps, seed=1)
         results.append(r)
         print(f"{m:>6} x {r['size']} {preset}: grown in {r['grow_s']:.2f} s "
-              f"({r['growth_updates_per_s']:.2e} updates/s), {r['bytes_per_module'] / 1e6:.2f} MB "
-              f"a module ({r['bytes_per_cell']:.1f} B a cell), {r['brain_steps_per_s']:.2f} brain "
+              f"({r['growth_updates_per_s']:.2e} updates/s), {r['bytes_per_module'] / 1e6:.3f} MB "
+              f"a module ({r['bytes_per_cell']:.2f} B a cell; signaling state "
+              f"{r['state_bytes_per_module'] / 1e6:.3f} MB), {r['threads']} threads: "
+              f"{r['brain_steps_per_s']:.2f} brain "
               f"steps/s = {r['cell_updates_per_s']:.2e} cell updates/s "
-              f"({r['vs_cbm_steps']:.3f} x the CBM's steps/s, {r['vs_cbm_updates']:.4f} x its updates/s)")
+              f"({r['vs_cbm_steps']:.3f} x the CBM's steps/s, {r['vs_cbm_updates']:.4f} x its updates/s; "
+              f"load {r['load_avg_1min']})")
         sys.stdout.flush()
     big = [r for r in results if r["cells_per_module"] == 24 ** 3]
     extrapolated = None

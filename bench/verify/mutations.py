@@ -17,6 +17,7 @@ is a JSON object: ``{"mutants": n, "caught": k, "missed": [names]}`` (and ``"mac
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -170,6 +171,21 @@ MUTANTS = [Mutant(*m) for m in [
      "    return bool(config.preset.sign_mask) and n_modules > 1\n", "    return False\n",
      "paged brain: codi-1bit modules sharing a machine signal with another module's sign masks",
      ("tests/host/device/test_brain.py",)),
+    # brain resident mode (issue 21): the connection routing on the chip
+    ("resident-wrong-source", "hdl/resident.py", "val_rd.addr.eq(source)", "val_rd.addr.eq(source + 1)",
+     "resident brain: a connection reads the next channel's value, not its source channel's"),
+    ("resident-spike-clamp-swapped", "hdl/resident.py", "kind, level, source = word[0:2], ",
+     "kind, level, source = Cat(word[1], word[0]), ",
+     "resident brain: spike connections routed as clamp ones and clamp ones as spike"),
+    ("resident-level-ignored", "hdl/resident.py", "drive.eq(Mux(value > 0, level, 0))",
+     "drive.eq(Mux(value > 0, 1, 0))", "resident brain: a spike connection drives 1, not its level"),
+    ("resident-table-off-by-one", "hdl/resident.py", "tab_rd.addr.eq(j)", "tab_rd.addr.eq(j + 1)",
+     "resident brain: each input cell routed by the next input cell's table entry"),
+    ("resident-old-values-kept", "hdl/resident.py", "m.d.sync += [table_ok.eq(~refused), fresh.eq(1)]",
+     "m.d.sync += [table_ok.eq(~refused), fresh.eq(0)]",
+     "resident brain: a new table's first step sees the last run's values, not 0"),
+    ("resident-clamp-unbounded", "hdl/resident.py", "Mux(value > cfg.drive_max, cfg.drive_max,",
+     "Mux(0, cfg.drive_max,", "resident brain: a clamp connection's value not clamped at drive_max"),
 ]]
 
 
@@ -177,6 +193,25 @@ def _files():
     out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
                          cwd=ROOT, capture_output=True, text=True, check=True).stdout
     return [f for f in out.split("\0") if f and os.path.isfile(os.path.join(ROOT, f))]
+
+
+def _pytest(argv, cwd, env, timeout):
+    """``(returncode, stdout)`` of one pytest run in a process group of its own, which is
+    killed whole (pytest and its xdist workers) on a time-out or when this script stops."""
+    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        stdout, _ = proc.communicate(timeout=timeout)
+        return proc.returncode, stdout
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _stop(signum, frame):
+    """SIGTERM / SIGHUP: stop as after Ctrl-C, so the running pytest's group is killed."""
+    raise KeyboardInterrupt
 
 
 def run(selected, tests, timeout):
@@ -199,12 +234,11 @@ def run(selected, tests, timeout):
                 f.write(original.replace(old, new))
             t0 = time.perf_counter()
             try:
-                r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p",
-                                    "no:cacheprovider", *tests,
-                                    *(t for t in extra if t not in tests)], cwd=tmp, env=env,
-                                   capture_output=True, text=True, timeout=timeout)
-                caught = r.returncode != 0
-                lines = [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED")
+                rc, stdout = _pytest([sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p",
+                                      "no:cacheprovider", *tests,
+                                      *(t for t in extra if t not in tests)], tmp, env, timeout)
+                caught = rc != 0
+                lines = [ln for ln in stdout.splitlines() if ln.startswith("FAILED")
                          or ln.startswith("ERROR")]
                 by = lines[0].split(" ", 1)[1].split(" - ")[0] if lines else ""
             except subprocess.TimeoutExpired:
@@ -231,6 +265,8 @@ def main(argv=None):
                          "tests are added)")
     ap.add_argument("--timeout", type=float, default=900, help="seconds per mutant")
     args = ap.parse_args(argv)
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _stop)
     numbered = list(enumerate(MUTANTS, 1))
     if args.list:
         for n, (name, path, _, _, what, _) in numbered:
@@ -241,7 +277,11 @@ def main(argv=None):
         numbered = [(n, m) for n, m in numbered if n in keep]
     print(f"{len(numbered)} mutants, each against: pytest -x -q {args.tests}")
     t0 = time.perf_counter()
-    results = run(numbered, args.tests.split(), args.timeout)
+    try:
+        results = run(numbered, args.tests.split(), args.timeout)
+    except KeyboardInterrupt:
+        print("mutations: stopped (the running tests killed, the copy removed)", file=sys.stderr)
+        return 130
     seconds = time.perf_counter() - t0
     caught = [r for r in results if r[2] == "caught"]
     missed = [r[1] for r in results if r[2] != "caught"]
