@@ -42,6 +42,14 @@ def test_a_sensing_wall_follower_laps_the_default_world():
     assert rates.mean() >= 0.9
 
 
+def test_the_wall_follower_laps_elbow_and_no_rhythm_does():
+    """elbow (the corridor that turns left at its elbow) is lapped by a sensing controller
+    and, from the jittered start poses, by no open-loop rhythm (docs/robot.md)."""
+    assert lap_rates(WallFollowerBackend(), 20, 1, world="elbow", seed=1).mean() >= 0.9
+    fam = rhythms()[1::8]                                  # 140 of them, 2 trials each
+    assert lap_rates(_repeat(fam, 2), len(fam), 2, world="elbow").max() == 0.0
+
+
 def test_without_baffles_and_jitter_a_rhythm_does_lap():
     # the contrast that motivates the default: the plain octagon from its fixed start pose
     # is lapped blind by "straight on, right wheel 0 on one sample in eight"
@@ -50,7 +58,8 @@ def test_without_baffles_and_jitter_a_rhythm_does_lap():
 
 
 @pytest.mark.slow
-def test_the_whole_family_fails_over_ten_trials():
+@pytest.mark.parametrize("world", [DEFAULT_WORLD, "elbow"])
+def test_the_whole_family_fails_over_ten_trials(world):
     fam = rhythms()
-    rates = lap_rates(_repeat(fam, 10), len(fam), 10)
+    rates = lap_rates(_repeat(fam, 10), len(fam), 10, world=world)
     assert rates.max() <= 0.1

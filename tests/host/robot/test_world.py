@@ -56,6 +56,38 @@ def test_every_packaged_world_starts_heading_clockwise():
         assert (sx - ox) * math.sin(h) - (sy - oy) * math.cos(h) < 0, n
 
 
+#: the middle of elbow's corridor, by hand: west below the block, north on the left, east at
+#: the top, south beside the upper arm, east over the lower arm, south at the right end and
+#: west again, a little past the start
+ELBOW_MIDLINE = [(560, 130), (75, 130), (75, 925), (485, 925), (485, 470), (890, 470), (890, 130),
+                 (540, 130)]
+
+
+def test_elbow_is_lapped_along_its_corridor_clockwise_all_the_way():
+    """A lap of elbow is possible in principle: the robot's disc fits everywhere along the
+    corridor's middle, and every step of that path turns clockwise round O, to a full lap."""
+    import numpy as np
+    from host.robot.fitness import ClockwiseProgress
+    w = load_world("elbow")
+    assert w.size == (1000.0, 1000.0) and len(w.obstacles) == 1
+    path = []
+    for (ax, ay), (bx, by) in zip(ELBOW_MIDLINE, ELBOW_MIDLINE[1:]):
+        n = int(math.dist((ax, ay), (bx, by)) // 5)
+        path += [(ax + (bx - ax) * t / n, ay + (by - ay) * t / n) for t in range(n)]
+    path.append(ELBOW_MIDLINE[-1])
+    assert all(w.is_free(x, y) for x, y in path)
+    progress = ClockwiseProgress(w.centre, np.array([path[0][0]]), np.array([path[0][1]]))
+    before = 0.0
+    for x, y in path[1:]:
+        progress.update(np.array([x]), np.array([y]))
+        assert progress.total[0] >= before                  # never counter-clockwise
+        before = progress.total[0]
+    assert progress.lap[0]
+    # the narrow sections are 150 mm wide, the widest 260: the robot is 55 mm
+    assert w.clearance(75, 500) == 75.0 and w.clearance(485, 700) == 75.0
+    assert w.clearance(560, 130) == 130.0
+
+
 def test_round_trip_through_json(tmp_path):
     w = default_world()
     p = tmp_path / "w.json"
