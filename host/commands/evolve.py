@@ -92,7 +92,9 @@ def _recorded(doc, path, owner):
 
 
 def _shown(value):
-    """A recorded value as a message quotes it (a world by its name)."""
+    """A recorded value as a message quotes it (a world by its name, worlds by theirs)."""
+    if isinstance(value, list) and all(isinstance(v, dict) and "name" in v for v in value):
+        return ",".join(v["name"] for v in value) or "none"
     return value["name"] if isinstance(value, dict) and "name" in value else value
 
 

@@ -37,7 +37,7 @@ from .progress import Progress
 from .rates import LapCount
 from .runfolder import (CONFIG_FILE_BYTES, MAX_GENERATIONS, RunFolder, RunFolderError,
                         config_digest, config_text)
-from host.robot.world import DEFAULT_WORLD, World, load_world, world_names
+from host.robot.world import DEFAULT_WORLD, World, WorldError, load_world, world_names
 from machine.checks import check_int, check_number
 from machine.params import Params, checker, integer, nested, param
 
@@ -65,6 +65,29 @@ def _world(v, name, obj):
     return load_world(v)
 
 
+@checker(str)
+def _worlds(v, name, obj):
+    """The further worlds of a mixed run: ``"octagon,square"`` (names or world files), or
+    worlds and their JSON forms; each named once, the run's world included."""
+    if isinstance(v, str):
+        v = [w.strip() for w in v.split(",")]
+    if not isinstance(v, (list, tuple)):
+        raise ConfigError(f"{name} must be a list of worlds")
+    try:
+        worlds = tuple(World.from_dict(w, f"{name}[{i}]") if isinstance(w, dict) else load_world(w)
+                       for i, w in enumerate(v))
+    except WorldError as e:
+        raise WorldError(f"{name}: {e}") from None
+    names = [w.name for w in worlds]
+    if obj.world.name in names:
+        raise ConfigError(f"{name} names {obj.world.name!r}, the run's world, which takes the first "
+                          f"turn without being named")
+    twice = next((n for n in names if names.count(n) > 1), None)
+    if twice is not None:
+        raise ConfigError(f"{name} names {twice!r} twice")
+    return worlds
+
+
 def _brain(v, name, obj):
     if v is None or isinstance(v, BrainSite):
         return v
@@ -89,9 +112,18 @@ class EvolutionConfig(Params):
     #: evolution in place (``host.robot.brain_controller``): the brain and its module whose
     #: chromosome evolves, the other modules fixed; None: the robot's one module on its own
     brain: BrainSite = param(None, "the brain a module is evolved in", _brain, option=False)
+    #: a mixed run (``trial_worlds``): further worlds the trials take turns in
+    worlds: tuple = param((), "further worlds the trials take turns in, e.g. octagon,square: "
+                          "trial t of an individual runs in the (t mod n)-th of the world and "
+                          "these (n in all)", _worlds, default_text="none")
 
     def _check(self):
-        check_trials(self.world, self.episode.trials)     # the start jitter must keep off the walls
+        for world in self.trial_worlds:                    # the start jitter must keep off the walls
+            check_trials(world, self.episode.trials)
+        n, T = len(self.trial_worlds), self.episode.trials.trials
+        if n > T:
+            raise ConfigError(f"worlds: {n} worlds take turns over the {T} trials of an individual, "
+                              f"so {n - T} would score nobody; name at most {T - 1} with trials {T}")
         if self.brain is not None:
             self.brain.check(self.episode.interface)
         if self.ga.seed_probability is None:              # recorded as a number, not "the preset's"
@@ -99,7 +131,13 @@ class EvolutionConfig(Params):
             object.__setattr__(self, "ga", replace(self.ga, seed_probability=preset.seed_probability))
 
     def _omitted(self):
-        return ("brain",) if self.brain is None else ()
+        return (("brain",) if self.brain is None else ()) + (("worlds",) if not self.worlds else ())
+
+    @property
+    def trial_worlds(self):
+        """The worlds the trials take turns in: trial t of an individual runs in the
+        ``t % len``-th; ``(world,)`` unless the run is mixed."""
+        return (self.world, *self.worlds)
 
     def to_dict(self):
         return {"format": CONFIG_FORMAT, "version": CONFIG_VERSION, **super().to_dict()}
@@ -121,9 +159,13 @@ class EvolutionConfig(Params):
                 d = {**d, "ga": {**d["ga"], "seed_probability": EARLIER_SEED_PROBABILITY[preset]}}
         world = World.from_dict(d["world"], f"{source} world")
         brain = BrainSite.from_dict(d["brain"], f"{source} brain") if "brain" in d else None
+        worlds = d.get("worlds", [])
+        if not isinstance(worlds, list):
+            raise ConfigError(f"{source}: worlds must be a list of worlds")
+        worlds = tuple(World.from_dict(w, f"{source} worlds[{i}]") for i, w in enumerate(worlds))
         try:
             return cls(EpisodeParams.from_dict(d["episode"]), GAParams.from_dict(d["ga"]),
-                       world, d["generations"], d["seed"], brain)
+                       world, d["generations"], d["seed"], brain, worlds)
         except ConfigError as e:
             raise ConfigError(f"{source}: {e}") from None
         except (TypeError, ValueError) as e:       # a value of the wrong kind deep inside
@@ -158,13 +200,14 @@ def check_brain_device(brain, device):
     return device
 
 
-def evaluate_chunk(segments, world_dict, episode_dict, seed, generation, indices,
+def evaluate_chunk(segments, world_dicts, episode_dict, seed, generation, indices,
                    device=DeviceSpec(), trials=None, first_trial=0, brain_dict=None):
     """Evaluate some individuals of a generation (runs in a worker process or on Dask):
     each one's fitness is the mean over its trials, ``episode.trials`` of them from trial 0
-    unless ``trials`` / ``first_trial`` say otherwise; ``device`` is a ``DeviceSpec``;
+    unless ``trials`` / ``first_trial`` say otherwise, in the worlds ``world_dicts`` (the
+    JSON forms of the run's ``trial_worlds``); ``device`` is a ``DeviceSpec``;
     ``brain_dict`` the JSON form of the ``BrainSite`` of a run in place (None: none)."""
-    world = World.from_dict(world_dict, "world")
+    world = [World.from_dict(w, "world") for w in world_dicts]
     params = EpisodeParams.from_dict(episode_dict)
     brain = None if brain_dict is None else BrainSite.from_dict(brain_dict)
     res = evaluate_trials(np.asarray(segments), world, params, seed, generation, indices,
@@ -192,11 +235,14 @@ def is_check_generation(generation, generations):
 
 
 def sensing_check(config, segments, generation, index, device=DeviceSpec(),
-                  trials=SENSING_TRIALS):
-    """``(sighted, blind)`` lap rates of one individual over ``trials`` fresh trials."""
+                  trials=SENSING_TRIALS, world=None):
+    """``(sighted, blind)`` lap rates of one individual over ``trials`` fresh trials, in the
+    run's ``trial_worlds`` or in ``world`` (a world or its name: the run's episode, trials
+    and seeds, that world's start pose)."""
     out = []
     for blind in (False, True):
-        r = evaluate_trials(np.asarray(segments)[None], config.world, config.episode, config.seed,
+        r = evaluate_trials(np.asarray(segments)[None], config.trial_worlds if world is None else world,
+                            config.episode, config.seed,
                             generation, [index],
                             backend=robot_backend(device, config.brain, config.episode), trials=trials,
                             first_trial=FRESH_TRIAL, blind=blind)
@@ -287,7 +333,7 @@ def evaluate_population(config: EvolutionConfig, population, generation, evaluat
     indices = list(range(P)) if indices is None else [int(i) for i in indices]
     n_chunks = min(P, max(1, evaluator.n_workers))
     bounds = np.linspace(0, P, n_chunks + 1).round().astype(int)
-    world_d, episode_d = config.world.to_dict(), config.episode.to_dict()
+    world_d, episode_d = [w.to_dict() for w in config.trial_worlds], config.episode.to_dict()
     brain_d = None if config.brain is None else config.brain.to_dict()
     jobs = [(population[a:b], world_d, episode_d, config.seed, generation, indices[a:b], device,
              trials, first_trial, brain_d)

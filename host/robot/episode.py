@@ -260,8 +260,10 @@ def evaluate_trials(segments, world, params: EpisodeParams, seed, generation, in
     ``start_pose(world, params.trials, seed, generation, index, first_trial + k)`` with the
     noise seed ``trial_seed(...)`` of the same numbers: all trials run as one batch, and
     each result depends on nothing else.  Fresh trials for a check use another
-    ``first_trial``; ``blind`` forces every sensor to "far"."""
-    world = load_world(world)
+    ``first_trial``; ``blind`` forces every sensor to "far".  ``world`` may be a list of
+    worlds that take turns: trial number t runs in ``world[t % len(world)]`` (one batch per
+    world)."""
+    worlds = [load_world(w) for w in world] if isinstance(world, (list, tuple)) else [load_world(world)]
     segments = np.asarray(segments)
     indices = [int(i) for i in indices]
     T = params.trials.trials if trials is None else check_int(trials, "trials", 1, 100_000)
@@ -269,13 +271,20 @@ def evaluate_trials(segments, world, params: EpisodeParams, seed, generation, in
     if segments.shape[0] != n:
         raise InputError(f"evaluate_trials needs one chromosome per index: {segments.shape[0]} "
                          f"chromosomes, {n} indices")
-    ks = range(first_trial, first_trial + T)
-    poses = [start_pose(world, params.trials, seed, generation, i, k) for i in indices for k in ks]
-    seeds = [trial_seed(seed, generation, i, k) for i in indices for k in ks]
-    res = evaluate(np.repeat(segments, T, axis=0), world, seeds, params, backend=backend,
-                   poses=poses, blind=blind)
+    rows = [(i, k) for i in indices for k in range(first_trial, first_trial + T)]
+    parts = []                              # (row numbers, EpisodeResult) of each world
+    for j, w in enumerate(worlds):
+        mine = np.array([r for r, (_, k) in enumerate(rows) if k % len(worlds) == j], np.int64)
+        poses = [start_pose(w, params.trials, seed, generation, *rows[r]) for r in mine]
+        seeds = [trial_seed(seed, generation, *rows[r]) for r in mine]
+        parts.append((mine, evaluate(segments[mine // T], w, seeds, params, backend=backend,
+                                     poses=poses, blind=blind)))
+    order = np.concatenate([mine for mine, _ in parts])
 
-    def per(a):
-        return np.asarray(a).reshape(n, T)
-    return TrialResult(per(res.fitness).mean(1), per(res.lap).mean(1), per(res.crashed).mean(1),
-                       per(res.samples).sum(1), per(res.growth_ticks)[:, 0], per(res.neurons)[:, 0])
+    def per(key):
+        a = np.concatenate([np.asarray(getattr(res, key)) for _, res in parts])
+        out = np.empty_like(a)
+        out[order] = a
+        return out.reshape(n, T)
+    return TrialResult(per("fitness").mean(1), per("lap").mean(1), per("crashed").mean(1),
+                       per("samples").sum(1), per("growth_ticks")[:, 0], per("neurons")[:, 0])

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from machine import Chromosome
+from machine.errors import ConfigError
 from host.robot.interface import InterfaceParams
 from host.commands.cli import main as cbm
 from host.robot.episode import EpisodeParams
@@ -124,6 +125,79 @@ def test_chunking_does_not_change_fitness():
     b = evaluate_population(cfg, pop, 4, Three())
     for k in a:
         assert np.array_equal(a[k], b[k]), k
+
+
+# --- mixed runs: the trials take turns in several worlds --------------------------------
+
+def test_trial_t_of_a_mixed_run_runs_in_the_t_mod_n_th_world():
+    """Every trial of a mixed run scores what it scores alone in its world (the run's world
+    first, then ``worlds`` in order), for the evolution's trials and for any other trial
+    numbers; the order of the worlds matters."""
+    from host.device import get_backend
+    from host.robot.episode import evaluate_trials
+    base = small_config()
+    cfg = EvolutionConfig(base.episode, base.ga, base.world, base.generations, base.seed,
+                          worlds="octagon,elbow")
+    assert [w.name for w in cfg.trial_worlds] == ["square", "octagon", "elbow"]
+    pop = np.random.default_rng(1).integers(0, 128, (6, 512)).astype(np.uint16)
+    mixed = evaluate_population(cfg, pop, 4, SerialEvaluator())
+    alone = evaluate_population(base, pop, 4, SerialEvaluator())
+    assert not np.array_equal(mixed["fitness"], alone["fitness"])
+    engine = get_backend("engine")
+
+    def by_hand(i, first, T):
+        runs = [evaluate_trials(pop[i][None], ["square", "octagon", "elbow"][t % 3], cfg.episode,
+                                cfg.seed, 4, [i], backend=engine, trials=1, first_trial=t)
+                for t in range(first, first + T)]
+        return (np.array([r.fitness[0] for r in runs]).mean(), sum(int(r.samples[0]) for r in runs))
+    for i in range(6):
+        assert by_hand(i, 0, 3) == (mixed["fitness"][i], mixed["samples"][i])
+    later = evaluate_population(cfg, pop[[2]], 4, SerialEvaluator(), indices=[2], trials=4,
+                                first_trial=1000)
+    assert by_hand(2, 1000, 4) == (later["fitness"][0], later["samples"][0])
+    swapped = EvolutionConfig(base.episode, base.ga, base.world, base.generations, base.seed,
+                              worlds="elbow,octagon")
+    assert not np.array_equal(evaluate_population(swapped, pop, 4, SerialEvaluator())["fitness"],
+                              mixed["fitness"])
+
+
+def test_the_sensing_check_in_another_world():
+    """``sensing_check(world=W)``: the run's fresh trials, in W from W's start pose."""
+    from host.device import get_backend
+    from host.evolution.experiment import FRESH_TRIAL, sensing_check
+    from host.robot.episode import evaluate_trials
+    cfg = small_config()
+    seg = np.random.default_rng(2).integers(0, 128, 512).astype(np.uint16)
+    got = sensing_check(cfg, seg, 3, 1, trials=2, world="elbow")
+    want = tuple(float(evaluate_trials(seg[None], "elbow", cfg.episode, cfg.seed, 3, [1],
+                                       backend=get_backend("engine"), trials=2, first_trial=FRESH_TRIAL,
+                                       blind=b).lap_rate[0]) for b in (False, True))
+    assert got == want
+
+
+def test_a_mixed_run_records_its_worlds_and_resumes_exactly(tmp_path, reference_run, capsys):
+    """``--worlds`` is written to config.json (the worlds themselves, as ``world`` is) only
+    when given, so a plain run's folder is as before; a mixed run resumes exactly, and a
+    resume with other worlds is refused."""
+    assert "worlds" not in json.loads((reference_run / "config.json").read_text())
+    out, part = tmp_path / "mixed", tmp_path / "part"
+    args = [*SMALL, "--worlds", "octagon,elbow", "--workers", "1", "--no-progress"]
+    assert cbm(["evolve", *args, "--out", str(out)]) == 0
+    doc = json.loads((out / "config.json").read_text())
+    assert [w["name"] for w in doc["worlds"]] == ["octagon", "elbow"] and doc["world"]["name"] == "square"
+    assert doc["worlds"][1] == EvolutionConfig(worlds="elbow").worlds[0].to_dict()
+    assert EvolutionConfig.from_dict(doc).to_dict() == doc
+    assert (out / "stats.jsonl").read_bytes() != (reference_run / "stats.jsonl").read_bytes()
+    run_evolution(part, EvolutionConfig.from_dict(doc), workers=2, progress=False, stop_after=1)
+    assert cbm(["evolve", "--resume", str(part), "--worlds", "octagon,elbow", "--workers", "1",
+                "--no-progress"]) == 0
+    assert_same_run(out, part)
+    capsys.readouterr()
+    assert cbm(["evolve", "--resume", str(out), "--worlds", "elbow", "--no-progress"]) == 2
+    assert "was run with --worlds octagon,elbow, not elbow" in _err(capsys)
+    doc["worlds"] = "octagon"
+    with pytest.raises(ConfigError, match="bad.json: worlds must be a list of worlds"):
+        EvolutionConfig.from_dict(doc, "bad.json")
 
 
 # --- bad input ----------------------------------------------------------------------------
@@ -251,6 +325,12 @@ def test_corrupt_checkpoint_is_refused_and_kept(tmp_path, capsys):
     (["--world", "no-such-world"], "no world named 'no-such-world'"),
     (["--size", "0x8x8"], "size must be positive"),
     (["--workers", "0"], "--workers must be at least 1"),
+    (["--worlds", "octagon,nope"], "worlds: no world named 'nope'"),
+    (["--worlds", "octagon,octagon"], "worlds names 'octagon' twice"),
+    (["--worlds", "square"], "worlds names 'square', the run's world, which takes the first turn"),
+    (["--worlds", "octagon,elbow,baffles"], "worlds: 4 worlds take turns over the 3 trials of an "
+                                            "individual, so 1 would score nobody; name at most 2"),
+    (["--worlds", "elbow", "--trials", "1"], "worlds: 2 worlds take turns over the 1 trials"),
 ])
 def test_bad_options_are_one_line_errors(tmp_path, capsys, argv, msg):
     out = tmp_path / "run"
