@@ -16,9 +16,14 @@ fraction of runs meeting the per-run target: on 10 seeds, 8 of 10 is 49–94 %. 
 first G generations (its result generation G - 1's champion): a run's first G
 generations, their champions included when G is a multiple of 5, are exactly those of a
 run of G generations with the same seed, so one sweep of 50 generations gives the
-30-generation table too.  Prints one markdown row per run; the last line is a JSON object.
+30-generation table too.  Generalisation: ``--worlds`` (default octagon, square and elbow)
+adds each champion's laps in each of those worlds, sighted, on the same fresh trial
+numbers from that world's start pose (``sensing_check(world=...)``: the run's episode
+parameters, seeds and jitter), and how many champions lap at least 70 % there.  Prints one
+markdown row per run; the last line is a JSON object.
 
-    python bench/studies/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [--at G] [-- EVOLVE OPTIONS]
+    python bench/studies/reproduce.py [--seeds 0-9] [--out runs/reproduce] [--workers 2] [--at G]
+                                      [--worlds octagon,square,elbow] [-- EVOLVE OPTIONS]
 """
 
 import argparse
@@ -33,10 +38,14 @@ from host.commands.cli import main as cbm  # noqa: E402
 from host.evolution.experiment import SENSING_EVERY, EvolutionConfig, run_result, sensing_check  # noqa: E402
 from host.evolution.rates import LapCount, percent_range, wilson  # noqa: E402
 from host.evolution.runfolder import RunFolder  # noqa: E402
+from host.robot.trials import TrialParams, check_trials  # noqa: E402
+from host.robot.world import load_world  # noqa: E402
 
 SIGHTED_TARGET, BLIND_TARGET, RUNS_TARGET, FIRST_LAP_TARGET = 0.7, 0.1, 0.8, 23
 #: fresh trials of each run's champion, sighted and blind (the per-run target's sample)
 FRESH_TRIALS = 100
+#: the other shipped corridors, where each champion's generalisation is measured
+WORLDS = ("octagon", "square", "elbow")
 
 
 def meets_target(sighted: LapCount, blind: LapCount):
@@ -55,6 +64,22 @@ def parse_seeds(text):
             raise ValueError(f"--seeds: {part!r} is not a seed or a range A-B")
         seeds.update(range(int(a), int(b) + 1))
     return sorted(seeds)
+
+
+def parse_worlds(text):
+    """``"octagon,square"`` (packaged names or world files; ``""``: none) -> the worlds,
+    each loaded and checked (its start jitter clear of the walls) and named once."""
+    worlds = []
+    for spec in (w.strip() for w in text.split(",")) if text.strip() else ():
+        try:
+            w = load_world(spec)
+            check_trials(w, TrialParams())      # (cbm evolve cannot change the jitter)
+        except ValueError as e:
+            raise ValueError(f"--worlds: {e}") from None
+        if any(o.name == w.name for o in worlds):
+            raise ValueError(f"--worlds names {w.name!r} twice")
+        worlds.append(w)
+    return worlds
 
 
 def finished(folder, at=None):
@@ -93,8 +118,9 @@ def _generations_to_run(extra):
     return int(text) if text.isdigit() else None        # not a count: cbm evolve refuses it
 
 
-def summarise(folder, fresh, at=None):
-    """One run's reproduction figures (as of its first ``at`` generations: all if None)."""
+def summarise(folder, fresh, at=None, worlds=()):
+    """One run's reproduction figures (as of its first ``at`` generations: all if None),
+    with its champion's laps in each of ``worlds``."""
     rf = RunFolder(folder)
     cfg = EvolutionConfig.from_dict(rf.read_config(), rf.file("config.json"))
     rows = rf.read_stats()[:at]
@@ -110,13 +136,18 @@ def summarise(folder, fresh, at=None):
     g, k, _, chrom = run_result(rf, rows)
     sighted, blind = (LapCount.from_rate(r, fresh)
                       for r in sensing_check(cfg, chrom.segments, g, k, trials=fresh))
+    elsewhere = {}
+    for w in worlds:
+        ws, wb = (LapCount.from_rate(r, fresh)
+                  for r in sensing_check(cfg, chrom.segments, g, k, trials=fresh, world=w))
+        elsewhere[w.name] = {"sighted": ws.to_dict(), "blind": wb.to_dict()}
     return {"seed": cfg.seed, "first_lap": first, "stable_from": stable,
             "result_generation": g, "result_index": k,
             "best_last": round(last["best"], 3), "lapping_last": last["laps"],
             "sighted": sighted.to_dict(), "blind": blind.to_dict(),
             "meets_target": meets_target(sighted, blind),
             "evaluation_s": round(sum(t["seconds"] for t in rf.read_stats("timing.jsonl")[:len(rows)]), 1),
-            "line": "".join("#" if h else "." for h in hit)}
+            "line": "".join("#" if h else "." for h in hit), "worlds": elsewhere}
 
 
 def _cell(d):
@@ -137,6 +168,9 @@ def main(argv=None):
                     help=f"fresh trials of each run's champion (default {FRESH_TRIALS})")
     ap.add_argument("--at", type=int, default=None, metavar="G",
                     help="summarise each run as of its first G generations (default all)")
+    ap.add_argument("--worlds", default=",".join(WORLDS),
+                    help="worlds each champion is also checked in, sighted, on the same fresh "
+                         f"trials (default {','.join(WORLDS)}; \"\": none)")
     args = ap.parse_args(ours)
     for opt in ("--seed", "--out", "--resume", "--workers"):
         if any(a == opt or a.startswith(opt + "=") for a in extra):
@@ -144,6 +178,7 @@ def main(argv=None):
             return 2
     try:
         seeds = parse_seeds(args.seeds)
+        worlds = parse_worlds(args.worlds)
         if args.fresh < 1:
             raise ValueError(f"--fresh must be at least 1, not {args.fresh}")
         if args.at is not None and args.at < 1:
@@ -174,10 +209,11 @@ def main(argv=None):
     runs = []
     print("| seed | first lap | best ≥ 1 to the end | best fitness, last generation | lapping all "
           f"trials, last generation | wall time (s) | champion (generation) | laps of {args.fresh} "
-          f"fresh trials, sighted (95 % CI) | blind (95 % CI) | target met | best ≥ 1 per generation |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          f"fresh trials, sighted (95 % CI) | blind (95 % CI) | target met | "
+          + "".join(f"in {w.name}, sighted | " for w in worlds) + "best ≥ 1 per generation |")
+    print("|---|---|---|---|---|---|---|---|---|---|" + "---|" * len(worlds) + "---|")
     for s in seeds:
-        r = summarise(folders[s], args.fresh, args.at)
+        r = summarise(folders[s], args.fresh, args.at, worlds)
         r["wall_s"] = wall.get(s)
         runs.append(r)
         print(f"| {s} | {r['first_lap'] if r['first_lap'] is not None else '—'} | "
@@ -185,12 +221,20 @@ def main(argv=None):
               f"{r['best_last']:.3f} | {r['lapping_last']} | "
               f"{r['wall_s'] if r['wall_s'] is not None else '—'} | {r['result_generation']} | "
               f"{_cell(r['sighted'])} | {_cell(r['blind'])} | {'yes' if r['meets_target'] else 'no'} | "
-              f"`{r['line']}` |", flush=True)
+              + "".join(f"{_cell(r['worlds'][w.name]['sighted'])} | " for w in worlds)
+              + f"`{r['line']}` |", flush=True)
     meet = sum(r["meets_target"] for r in runs)
     meet_ci = wilson(meet, len(runs))
     print(f"runs meeting the per-run target (≥ {SIGHTED_TARGET:.0%} of {args.fresh} fresh trials "
           f"sighted, ≤ {BLIND_TARGET:.0%} blind): {meet} of {len(runs)} ({meet / len(runs):.0%}, "
           f"95 % CI {percent_range(meet_ci)})")
+    general = {}
+    for w in worlds:
+        k = sum(r["worlds"][w.name]["sighted"]["rate"] >= SIGHTED_TARGET for r in runs)
+        ci = wilson(k, len(runs))
+        general[w.name] = {"runs_lapping": k, "runs": len(runs), "ci95": [round(x, 4) for x in ci]}
+        print(f"champions lapping ≥ {SIGHTED_TARGET:.0%} of {args.fresh} fresh trials in {w.name}, "
+              f"sighted: {k} of {len(runs)} ({k / len(runs):.0%}, 95 % CI {percent_range(ci)})")
     firsts = [r["first_lap"] if r["first_lap"] is not None else float("inf") for r in runs]
     median_first = statistics.median_low(firsts)
     benchlib.print_result({"seeds": seeds, "extra": extra, "at": args.at, "fresh_trials": args.fresh,
@@ -198,6 +242,7 @@ def main(argv=None):
                            "runs_meeting_target_ci95": [round(x, 4) for x in meet_ci],
                            "median_first_lap": None if median_first == float("inf") else median_first,
                            "targets_met": meet >= RUNS_TARGET * len(runs) and median_first <= FIRST_LAP_TARGET,
+                           "worlds": [w.name for w in worlds], "generalisation": general,
                            "per_run": runs})
     return 0
 

@@ -8,7 +8,11 @@ import os
 import pytest
 
 from repo_paths import REPO
+from host.device import get_backend
+from host.evolution.experiment import FRESH_TRIAL, EvolutionConfig
 from host.evolution.rates import LapCount, wilson
+from host.robot.episode import evaluate_trials
+from machine import Chromosome
 
 # loaded from its file, as ``python bench/studies/reproduce.py`` runs it (bench/ is not installed)
 _spec = importlib.util.spec_from_file_location(
@@ -37,6 +41,8 @@ def test_bad_seeds(text):
     (["--at", "0"], "--at must be at least 1, not 0"),
     (["--at", "3", *TINY], "--at 3: the runs to make have 2 generations"),
     (["--at", "3", *TINY[:-4], "--generations", "6"], "--at 3: a run chooses its champion at every 5th"),
+    (["--worlds", "octagon,nope"], "--worlds: no world named 'nope'"),
+    (["--worlds", "elbow,square,elbow"], "--worlds names 'elbow' twice"),
 ])
 def test_bad_input_writes_nothing(tmp_path, capsys, argv, message):
     out = tmp_path / "runs"
@@ -74,6 +80,28 @@ def test_a_tiny_sweep_is_summarised_from_its_run_folders(tmp_path, capsys):
     assert summary["runs_meeting_target"] == int(run["meets_target"])
     assert summary["runs_meeting_target_ci95"] == [round(x, 4) for x in wilson(int(run["meets_target"]), 1)]
     assert any(line.startswith("runs meeting the per-run target") for line in lines)
+    # the champion in each other world (by default octagon, square and elbow), on the same
+    # fresh trial numbers from that world's start pose, with the run's episode and seeds
+    assert summary["worlds"] == ["octagon", "square", "elbow"] == list(run["worlds"])
+    cfg = EvolutionConfig.from_dict(json.loads((out / "seed-0" / "config.json").read_text()))
+    chrom = Chromosome.load(out / "seed-0" / "best.json")
+    g, k = run["result_generation"], run["result_index"]
+    for name, got in run["worlds"].items():
+        for key, blind in (("sighted", False), ("blind", True)):
+            rate = evaluate_trials(chrom.segments[None], name, cfg.episode, 0, g, [k], trials=2,
+                                   first_trial=FRESH_TRIAL, blind=blind,
+                                   backend=get_backend("engine")).lap_rate[0]
+            assert got[key] == LapCount.from_rate(rate, 2).to_dict(), (name, key)
+        n = int(got["sighted"]["rate"] >= 0.7)
+        assert summary["generalisation"][name] == {"runs_lapping": n, "runs": 1,
+                                                   "ci95": [round(x, 4) for x in wilson(n, 1)]}
+        assert any(line.startswith(f"champions lapping ≥ 70% of 2 fresh trials in {name}, sighted: "
+                                   f"{n} of 1") for line in lines)
+    header = next(line for line in lines if line.startswith("| seed |"))
+    assert "| in octagon, sighted | in square, sighted | in elbow, sighted |" in header
+    row = next(line for line in lines if line.startswith("| 0 |"))
+    assert len(row.split("|")) == len(header.split("|"))
+    assert reproduce._cell(run["worlds"]["elbow"]["sighted"]) in row
     # run again: the finished folder is summarised as it is, with the same figures
     assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "2", *TINY]) == 0
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["per_run"][0]
@@ -108,3 +136,22 @@ def test_the_per_run_target(sighted, blind, meets):
 
 def test_the_default_check_rests_on_100_trials():
     assert reproduce.FRESH_TRIALS == 100
+
+
+def test_worlds_can_be_none_and_a_chosen_list_is_summarised_in_its_order(tmp_path, capsys):
+    out = tmp_path / "runs"
+    assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "1", "--worlds", "", *TINY]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["worlds"] == [] and summary["per_run"][0]["worlds"] == {} and summary["generalisation"] == {}
+    assert reproduce.main(["--out", str(out), "--seeds", "0", "--fresh", "1", "--worlds", "elbow, baffles"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    run, = json.loads(lines[-1])["per_run"]
+    assert list(run["worlds"]) == ["elbow", "baffles"]
+    # the run's own world on the same fresh trials: the run's own sensing check
+    assert run["worlds"]["baffles"] == {"sighted": run["sighted"], "blind": run["blind"]}
+
+
+def test_parse_worlds():
+    assert [w.name for w in reproduce.parse_worlds("square , elbow")] == ["square", "elbow"]
+    assert reproduce.parse_worlds(" ") == []
+    assert reproduce.WORLDS == ("octagon", "square", "elbow")
