@@ -266,8 +266,10 @@ def evaluate_trials(segments, world, params: EpisodeParams, seed, generation, in
     ``start_pose(world, params.trials, seed, generation, index, first_trial + k)`` with the
     noise seed ``trial_seed(...)`` of the same numbers, in batches of ``BATCH_ROBOTS``
     robots: each result depends on nothing else.  Fresh trials for a check use another
-    ``first_trial``; ``blind`` forces every sensor to "far"."""
-    world = load_world(world)
+    ``first_trial``; ``blind`` forces every sensor to "far".  ``world`` may be a list of
+    worlds that take turns: trial number t runs in ``world[t % len(world)]`` (batches of
+    one world each)."""
+    worlds = [load_world(w) for w in world] if isinstance(world, (list, tuple)) else [load_world(world)]
     segments = np.asarray(segments)
     indices = [int(i) for i in indices]
     T = params.trials.trials if trials is None else check_int(trials, "trials", 1, 100_000)
@@ -275,15 +277,22 @@ def evaluate_trials(segments, world, params: EpisodeParams, seed, generation, in
     if segments.shape[0] != n:
         raise InputError(f"evaluate_trials needs one chromosome per index: {segments.shape[0]} "
                          f"chromosomes, {n} indices")
-    ks = range(first_trial, first_trial + T)
-    poses = [start_pose(world, params.trials, seed, generation, i, k) for i in indices for k in ks]
-    seeds = [trial_seed(seed, generation, i, k) for i in indices for k in ks]
-    robots = np.repeat(segments, T, axis=0)
-    parts = [evaluate(robots[a:a + BATCH_ROBOTS], world, seeds[a:a + BATCH_ROBOTS], params,
-                      backend=backend, poses=poses[a:a + BATCH_ROBOTS], blind=blind)
-             for a in range(0, n * T, BATCH_ROBOTS) or [0]]
+    rows = [(i, k) for i in indices for k in range(first_trial, first_trial + T)]
+    parts = []                              # (row numbers, EpisodeResult) of each batch
+    for j, w in enumerate(worlds):
+        mine = np.array([r for r, (_, k) in enumerate(rows) if k % len(worlds) == j], np.int64)
+        for a in range(0, len(mine), BATCH_ROBOTS) or [0]:
+            batch = mine[a:a + BATCH_ROBOTS]
+            poses = [start_pose(w, params.trials, seed, generation, *rows[r]) for r in batch]
+            seeds = [trial_seed(seed, generation, *rows[r]) for r in batch]
+            parts.append((batch, evaluate(segments[batch // T], w, seeds, params, backend=backend,
+                                          poses=poses, blind=blind)))
+    order = np.concatenate([batch for batch, _ in parts])
 
-    def per(field):
-        return np.concatenate([getattr(r, field) for r in parts]).reshape(n, T)
+    def per(key):
+        a = np.concatenate([np.asarray(getattr(res, key)) for _, res in parts])
+        out = np.empty_like(a)
+        out[order] = a
+        return out.reshape(n, T)
     return TrialResult(per("fitness").mean(1), per("lap").mean(1), per("crashed").mean(1),
                        per("samples").sum(1), per("growth_ticks")[:, 0], per("neurons")[:, 0])

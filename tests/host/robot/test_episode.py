@@ -237,6 +237,24 @@ def test_trials_score_each_individual_by_its_own_poses_and_seeds_only():
     assert fresh.samples.tolist() != all4.samples.tolist()
 
 
+def test_trials_in_several_worlds_cross_the_batches_and_each_scores_as_alone():
+    """More robots per world than ``BATCH_ROBOTS``: every trial's result is the one it has
+    evaluated alone, in ``worlds[t % 2]`` from its documented pose and seed."""
+    from host.robot.episode import BATCH_ROBOTS, evaluate_trials
+    from host.robot.trials import TrialParams, start_pose, trial_seed
+    p = EpisodeParams(max_samples=40, trials=TrialParams(trials=4))
+    n = BATCH_ROBOTS // 2 + 1                      # 2n trials in each world: one batch and a part
+    segs = random_chromosomes(BrainInterface().config, n, np.random.default_rng(4), seed_probability=0.1)
+    worlds = [load_world("octagon"), load_world("elbow")]
+    got = evaluate_trials(segs, worlds, p, 3, 1, list(range(n)), backend=ENGINE)
+    for i in range(n):
+        one = [evaluate(segs[i:i + 1], worlds[k % 2], [trial_seed(3, 1, i, k)], p,
+                        poses=[start_pose(worlds[k % 2], p.trials, 3, 1, i, k)], backend=ENGINE)
+               for k in range(4)]
+        assert got.fitness[i] == np.mean([r.fitness[0] for r in one]), i
+        assert got.samples[i] == sum(int(r.samples[0]) for r in one), i
+
+
 def test_trial_parameters_are_recorded_and_read_back():
     from host.robot.trials import TrialParams
     p = EpisodeParams(trials=TrialParams(5, 10, 20, 30))
