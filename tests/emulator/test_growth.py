@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-import emulator
 from machine import ChromosomeError, MachineConfig, PRESETS
 from emulator import grow
 from machine.chromosome import random_chromosomes
 from emulator.local_rule import reference_growth_tick
 
-from emu_spec import (BLANK, NEURON, AXON, DENDRITE, E, W, N, S, T, B, bit, make_segments, grown_cells, index, coords, nbr, preset_wrap, spec_grow, spec_growth_tick)
+from emu_spec import (NEURON, AXON, DENDRITE, E, W, N, S, T, B, bit, make_segments, grown_cells, index, coords, nbr, preset_wrap, spec_grow, spec_growth_tick)
 from emu_cases import (LONE_SIZE, LONE_SEGMENTS, LONE_EXPECTED, CODI_SIZE, CODI_SEGMENTS, CODI_EXPECTED)
 
 CHO = PRESETS["cho-song"]

@@ -15,7 +15,7 @@ from machine import MachineConfig, PRESETS, InputError
 from emulator import SignalState, grow
 from machine.chromosome import random_chromosomes
 
-from emu_spec import (BLANK, NEURON, AXON, DENDRITE, E, W, N, S, T, B, bit, make_segments, make_phenotype, cell_field, index, spec_signal_step, spec_activity)
+from emu_spec import (BLANK, NEURON, AXON, DENDRITE, E, W, N, S, T, bit, make_segments, make_phenotype, cell_field, index, spec_signal_step, spec_activity)
 
 CHO = PRESETS["cho-song"]
 CODI = PRESETS["codi-1bit"]
@@ -450,6 +450,7 @@ def test_select_keeps_chosen_modules(keep):
     d = np.array(drives)[:, None]
     a_full = full.burst(d, 4)
     a_part = part.burst(d, 4)
+    assert np.array_equal(a_part, a_full)           # two batches of the same chains
     idx = np.arange(3)[keep]
     part = part.select(keep)
     assert part.n_modules == idx.size

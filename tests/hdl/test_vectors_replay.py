@@ -7,8 +7,6 @@ then the case's bursts (the memory after every signaling step, the channel sums 
 burst); every command's cycle count is checked against ``machine.timing``.
 """
 
-import os
-
 import numpy as np
 import pytest
 

@@ -2,19 +2,17 @@
 files."""
 
 import json
-import zipfile
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
 import machine
-from machine import MachineConfig, Chromosome, ChromosomeError, FileFormatError, CbmError, PRESETS
+from machine import MachineConfig, Chromosome, ChromosomeError, FileFormatError, CbmError
 from machine.errors import ConfigError
 from emulator import grow
 from machine.chromosome import (pack_segments, unpack_segments, random_chromosomes, validate_segments, seed_lattice_mask)
 
-from emu_spec import index
 
 
 # --- layout ----------------------------------------------------------------------------------

@@ -199,7 +199,7 @@ def test_the_kill_hook_stops_the_process_at_a_write_point(tmp_path, point, left)
     p = tmp_path / "x.json"
     p.write_text("old")
     code = ("import sys; from machine.files import write_json; "
-            f"write_json(sys.argv[1], {{'new': 1}}); print('not killed')")
+            "write_json(sys.argv[1], {'new': 1}); print('not killed')")
     r = subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True, text=True,
                        env=dict(os.environ, **{KILL_ENV: str(point)}))
     assert r.returncode == -signal.SIGKILL and "not killed" not in r.stdout

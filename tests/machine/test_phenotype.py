@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from machine import Phenotype, InputError
 from machine.phenotype import pack_words, unpack_words, word_bits, BLANK, NEURON, AXON, DENDRITE
 
-from emu_spec import make_phenotype, index
+from emu_spec import make_phenotype
 
 
 def test_type_codes():

@@ -6,7 +6,7 @@ check the two named bundles hold the spec's values and that bad parameters are r
 
 import pytest
 
-from machine import Preset, PRESETS, get_preset, ConfigError, MachineConfig
+from machine import PRESETS, get_preset, ConfigError, MachineConfig
 from machine.presets import preset_names
 
 

@@ -14,7 +14,6 @@ from emulator import SignalState, grow
 from machine.presets import EARLIER_SEED_PROBABILITY, get_preset
 from hdl.machine import Machine
 from host.device.sim_driver import peek_phenotype, simulate
-from machine import Design
 
 
 def random_io(size, rng, n_inputs, n_channels, channel_cells, extra_inputs=()):

@@ -1,6 +1,5 @@
 """``cbm verilog`` and ``cbm simulate`` (host/commands/verilog.py, simulate.py)."""
 
-import numpy as np
 import pytest
 
 from machine import Chromosome, MachineConfig, random_chromosomes

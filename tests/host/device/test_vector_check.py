@@ -13,7 +13,6 @@ def test_replay_on_the_emulator(capsys):
 
 
 def test_replay_on_the_gateware_simulation_of_one_case(tmp_path, capsys):
-    import os
     src = VECTORS
     dst = tmp_path / "v"
     shutil.copytree(src, dst)
@@ -23,7 +22,6 @@ def test_replay_on_the_gateware_simulation_of_one_case(tmp_path, capsys):
 
 
 def test_replay_reports_a_mismatch(tmp_path, capsys):
-    import os
     src = VECTORS
     dst = tmp_path / "v"
     shutil.copytree(src, dst)
