@@ -101,13 +101,16 @@ def _compare(cfg, repeats, name):
 #: the breakdown's parts: (label, module, function name) of what is timed (exclusive
 #: processor time: a part's time leaves out the parts it calls)
 _PARTS = [("growth", "host.device.emulator", "EmulatorDevice.grow"),
-          ("module setup", "engine.signaling", "SignalState.__init__"),
-          ("module setup", "engine.signaling", "SignalState.select"),
+          ("module setup", "engine.signaling", "ByteSignalState.__init__"),
+          ("module setup", "engine.signaling", "ByteSignalState.select"),
+          ("module setup", "engine.bitplane", "BitSignalState.__init__"),
+          ("module setup", "engine.bitplane", "BitSignalState.select"),
           ("module setup", "host.device.emulator", "EmulatorDevice.select"),
           ("sample loop", "host.robot.khepera", "RobotBatch.run_samples"),
           ("replay: samples (one by one)", "host.robot.khepera", "RobotBatch.sense_drives"),
           ("replay: samples (one by one)", "host.robot.khepera", "RobotBatch.move_by_sums"),
-          ("replay: samples (one by one)", "engine.signaling", "SignalState._run"),
+          ("replay: samples (one by one)", "engine.signaling", "ByteSignalState._run"),
+          ("replay: samples (one by one)", "engine.bitplane", "BitSignalState._run"),
           ("evaluation: other Python", "host.robot.episode", "evaluate"),
           ("evaluation: other Python", "host.evolution.experiment", "evaluate_population"),
           ("GA", "host.evolution.experiment", "next_generation"),
@@ -166,7 +169,8 @@ def _sample_split(cfg):
     pop = initial_population(cfg.machine_config, cfg.ga, cfg.seed)
     timers = _Timers()
     timers.wrap("sensing", "host.robot.kernels", "sense_batch")
-    timers.wrap("burst", "engine.signaling", "SignalState._run")
+    timers.wrap("burst", "engine.signaling", "ByteSignalState._run")
+    timers.wrap("burst", "engine.bitplane", "BitSignalState._run")
     timers.wrap("motion", "host.robot.kernels", "post_batch")
     parts = emulator.EmulatorDevice.burst_parts
     emulator.EmulatorDevice.burst_parts = lambda self: None       # the sample-by-sample path
