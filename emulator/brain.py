@@ -68,18 +68,9 @@ def run_brain(brain: Brain, inputs=None, n_steps=1, channels=False, progress=Non
     a ``BrainState`` (a new one by default)."""
     ext = brain.check_inputs(inputs, n_steps)
     state = BrainState(brain) if state is None else state
-    out_idx = brain.output_channels
     flat = np.zeros((ext.shape[0], brain.n_channels_total), np.int64)
     for t in range(ext.shape[0]):
         flat[t] = state.step(ext[t])
         if progress is not None:
             progress(t + 1)
-    return _trace(brain, flat, out_idx, channels)
-
-
-def _trace(brain, flat, out_idx, channels):
-    per = None
-    if channels:
-        per = tuple(flat[:, o:o + m.config.n_channels].copy()
-                    for o, m in zip(brain.channel_offsets, brain.modules))
-    return BrainTrace(flat[:, out_idx].copy(), per)
+    return BrainTrace.of(brain, flat, channels)

@@ -133,6 +133,16 @@ class BrainTrace:
     outputs: np.ndarray
     channels: tuple | None = None
 
+    @classmethod
+    def of(cls, brain, flat, channels=False):
+        """The trace of ``brain`` from ``flat`` ``(T, brain.n_channels_total)``, every
+        module's channels per brain step side by side; ``channels``: keep them per module."""
+        per = None
+        if channels:
+            per = tuple(flat[:, o:o + m.config.n_channels].copy()
+                        for o, m in zip(brain.channel_offsets, brain.modules))
+        return cls(flat[:, brain.output_channels].copy(), per)
+
 
 def _cell_text(c):
     return "(" + ", ".join(str(v) for v in c) + ")"

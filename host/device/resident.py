@@ -237,8 +237,4 @@ def run_brain(brain: Brain, inputs=None, n_steps=1, channels=False, progress=Non
     finally:
         if own:
             state.close()
-    per = None
-    if channels:
-        per = tuple(flat[:, o:o + m.config.n_channels].copy()
-                    for o, m in zip(brain.channel_offsets, brain.modules))
-    return BrainTrace(flat[:, brain.output_channels].copy(), per)
+    return BrainTrace.of(brain, flat, channels)
