@@ -1,12 +1,14 @@
 """The top level of a board build: a PLL, a reset synchroniser and the serial machine.
 
-``BoardTop(design, freq_hz, baud, pll)`` elaborates for an Amaranth platform (an
+``BoardTop(design, freq_hz, baud, pll, modules=1, resident=False)`` elaborates for an Amaranth platform (an
 ``amaranth-boards`` board: ``host.toolchain.board`` picks it): the board's clock
 (``platform.default_clk``) feeds a PLL (``pll``: an ``Ecp5Pll`` or ``Ice40Pll`` worked out
 for the target frequency, or None to run at the board clock), whose output clocks the
 ``sync`` domain; the domain's reset is held until the PLL locks and released through a
 two-flip-flop synchroniser; the ``SerialTop`` (machine, link, UART at ``baud``) takes the
-board's first UART, and its ``busy`` lights the first LED.
+board's first UART, and its ``busy`` lights the first LED.  ``modules`` and ``resident``:
+a module array of that many machines behind the link (``hdl.modules.ModuleArray``;
+``resident``: with the resident brain, ``host.device.resident``'s ``serial:PORT``).
 """
 
 from dataclasses import dataclass
@@ -135,19 +137,19 @@ class Ice40Pll:
 class BoardTop(Elaboratable):
     """See the module docstring."""
 
-    def __new__(cls, design, freq_hz, baud, pll=None):
+    def __new__(cls, design, freq_hz, baud, pll=None, modules=1, resident=False):
         # checked before the object exists (no Elaboratable left unused by a refusal)
         baud = check_int(baud, "baud", 300, 50_000_000)
         divisor = int(round(freq_hz / baud))
         if divisor < 4:
             raise ConfigError(f"baud {baud} is too fast for a {freq_hz / 1e6:g} MHz clock "
                               f"(at least 4 clock cycles per bit)")
-        serial = SerialTop(design, divisor)
+        serial = SerialTop(design, divisor, modules=modules, resident=resident)
         self = super().__new__(cls)
         self._serial, self._baud, self._divisor = serial, baud, divisor
         return self
 
-    def __init__(self, design, freq_hz, baud, pll=None):
+    def __init__(self, design, freq_hz, baud, pll=None, modules=1, resident=False):
         self.freq_hz, self.pll = freq_hz, pll
 
     serial = property(lambda self: self._serial)

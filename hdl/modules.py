@@ -18,10 +18,10 @@ what is built for a machine's ports (the serial link, the Verilator harness) tak
   module 1 without waiting: the bursts run at the same time, and the answers still come
   in order.  A command for a module that is still busy waits (``cmd.ready`` low), and so do
   the commands behind it.
-- ``resident=True`` adds the resident brain (``hdl.resident.BrainUnit``): BRAIN_TABLE and
-  BRAIN_RUN are answered by it, once every earlier command is answered; while it runs a
-  command it drives the modules' streams.  Off (the default) the array is as before (a
-  plain array answers them as unknown commands).
+- ``resident=True`` adds the resident brain (``hdl.resident.BrainUnit``): BRAIN_TABLE,
+  BRAIN_RUN and BRAIN_STATUS are answered by it, once every earlier command is answered;
+  while it runs a command it drives the modules' streams.  Off (the default) the array is
+  as before (a plain array answers them as unknown commands).
 """
 
 from amaranth import *
@@ -188,7 +188,8 @@ class ModuleArray(wiring.Component):
         is_brain = Signal()
         own = Signal()
         m.d.comb += [
-            is_brain.eq(header & ((op == proto.OP_BRAIN_TABLE) | (op == proto.OP_BRAIN_RUN))),
+            is_brain.eq(header & ((op == proto.OP_BRAIN_TABLE) | (op == proto.OP_BRAIN_RUN)
+                                  | (op == proto.OP_BRAIN_STATUS))),
             own.eq(brain.active | is_brain),
             brain.can_start.eq(~order.r_rdy & ~Cat(mach.busy for mach in machines).any()),
             brain.cmd.payload.eq(self.cmd.payload),

@@ -15,9 +15,15 @@ answers two commands of ``machine.protocol`` itself:
   computes from the table and the previous step's channel values (spike: ``level`` if the
   value is above 0; clamp: the value clamped to ``0..drive_max``; external: the host's
   drive; none: 0), so the modules' bursts overlap; then every module's READ_OUTPUTS, whose
-  sums it passes to the host (``K * C`` words a brain step, module by module) and keeps as
-  the values the next step's drives come from.  The acknowledge ``OP_BRAIN_RUN << 24 | n``
-  ends the run.
+  sums it keeps as the values the next step's drives come from; then it streams those
+  values to the host (``K * C`` words a brain step, module by module).  The acknowledge
+  ``OP_BRAIN_RUN << 24 | n`` ends the run.
+- ``BRAIN_STATUS``: the cycle counter now, and when the last BRAIN_TABLE or BRAIN_RUN was
+  accepted, when its ``done`` rose and the cycles it waited on the host
+  (``machine.protocol.BRAIN_STATUS_WORDS``).  The host takes part in a brain step only
+  while every module is idle (its drives first, the values last), so each cycle it keeps
+  the unit waiting delays the step by exactly one: ``done - accepted - waits`` is the
+  timing model's count however slow the host's link (a serial line).
 
 The unit drives the modules' command and response streams only while it runs a command
 (``active``); it starts one only when every earlier command has been answered
@@ -91,6 +97,23 @@ class BrainUnit(wiring.Component):
         val_wr, val_rd = vals.write_port(), vals.read_port(domain="comb")
         ext_wr, ext_rd = ext.write_port(), ext.read_port(domain="comb")
 
+        # the cycle counter (cycles since reset, as every machine's) and the last
+        # BRAIN_TABLE / BRAIN_RUN's accept and done cycles and waits (BRAIN_STATUS)
+        cycles = Signal(proto.CYCLE_BITS)
+        m.d.sync += cycles.eq(cycles + 1)
+        acc_cycles = Signal(proto.CYCLE_BITS)
+        done_cycles = Signal(proto.CYCLE_BITS)
+        status_cycles = Signal(proto.CYCLE_BITS)
+        waits = Signal(32)
+        wait_now = Signal()
+        latch = Signal()                   # the running command is timed (not BRAIN_STATUS)
+        with m.If(wait_now):
+            m.d.sync += waits.eq(waits + 1)
+        status_words = Array([status_cycles[:32], status_cycles[32:],
+                              acc_cycles[:32], done_cycles[:32],
+                              Cat(acc_cycles[32:], done_cycles[32:]), waits])
+        w = Signal(range(proto.BRAIN_STATUS_WORDS))
+
         steps = Signal(16)                 # signaling steps of a brain step
         n_ext = Signal(16)                 # E: external drives a brain step
         table_ok = Signal()
@@ -102,6 +125,7 @@ class BrainUnit(wiring.Component):
         i = Signal(range(n_in + 1))        # word of a module's SIGNAL: 0 the command, then drives
         k = self.cur                       # module
         va = Signal(range(KC + 1))         # value being written back
+        sums = Signal()                    # SUMS: module k's sums are taken
         bad = Signal()
         bad_at = Signal(16)
         ack = Signal(32)
@@ -136,6 +160,8 @@ class BrainUnit(wiring.Component):
 
         def to_ack(word):
             m.d.sync += [ack.eq(word), self.done.eq(1)]
+            with m.If(latch):
+                m.d.sync += done_cycles.eq(cycles + 1)
             m.next = "ACK"
 
         def begin_step():
@@ -148,6 +174,7 @@ class BrainUnit(wiring.Component):
                 to_ack(_cmd(proto.OP_ERROR, proto.OP_BRAIN_RUN).value)
 
         def end_step():
+            """After a step's values (or a refused step's drives)."""
             m.d.sync += left.eq(left - 1)
             with m.If(left == 1):
                 with m.If(table_ok):
@@ -161,9 +188,15 @@ class BrainUnit(wiring.Component):
             with m.State("IDLE"):
                 m.d.comb += cmd.ready.eq(self.can_start)
                 with m.If(cmd.valid & self.can_start):
-                    arg = cmd.payload[:24]
-                    m.d.sync += [j.eq(0), e.eq(0), i.eq(0), k.eq(0), va.eq(0)]
-                    with m.If(cmd.payload[24:32] == proto.OP_BRAIN_TABLE):
+                    arg, op = cmd.payload[:24], cmd.payload[24:32]
+                    m.d.sync += [j.eq(0), e.eq(0), i.eq(0), k.eq(0), va.eq(0), w.eq(0),
+                                 latch.eq(op != proto.OP_BRAIN_STATUS)]
+                    with m.If(op != proto.OP_BRAIN_STATUS):
+                        m.d.sync += [acc_cycles.eq(cycles), waits.eq(0)]
+                    with m.If(op == proto.OP_BRAIN_STATUS):
+                        m.d.sync += status_cycles.eq(cycles)
+                        m.next = "STATUS"
+                    with m.Elif(op == proto.OP_BRAIN_TABLE):
                         too_many = arg[:16] > J
                         m.d.sync += [n_ext.eq(arg[:16]), table_ok.eq(0), bad.eq(too_many),
                                      bad_at.eq(Mux(too_many, 0xFFFF, 0))]
@@ -175,8 +208,15 @@ class BrainUnit(wiring.Component):
                         with m.Else():
                             begin_step()
 
+            with m.State("STATUS"):
+                m.d.comb += [rsp.valid.eq(1), rsp.payload.data.eq(status_words[w])]
+                with m.If(rsp.ready):
+                    m.d.sync += w.eq(w + 1)
+                    with m.If(w == proto.BRAIN_STATUS_WORDS - 1):
+                        to_ack(_cmd(proto.OP_BRAIN_STATUS).value)
+
             with m.State("STEPS"):
-                m.d.comb += [cmd.ready.eq(1)]
+                m.d.comb += [cmd.ready.eq(1), wait_now.eq(~cmd.valid)]
                 with m.If(cmd.valid):
                     zero = cmd.payload[:16] == 0
                     m.d.sync += steps.eq(cmd.payload[:16])
@@ -188,7 +228,7 @@ class BrainUnit(wiring.Component):
                         self._table_done(m, to_ack, bad | zero, bad_at, table_ok, fresh)
 
             with m.State("ENTRIES"):
-                m.d.comb += [cmd.ready.eq(1),
+                m.d.comb += [cmd.ready.eq(1), wait_now.eq(~cmd.valid),
                              tab_wr.addr.eq(j), tab_wr.data.eq(cmd.payload)]
                 with m.If(cmd.valid):
                     m.d.comb += tab_wr.en.eq(1)
@@ -201,7 +241,7 @@ class BrainUnit(wiring.Component):
                         self._table_done(m, to_ack, bad | entry_bad, first, table_ok, fresh)
 
             with m.State("EXT"):
-                m.d.comb += [cmd.ready.eq(1),
+                m.d.comb += [cmd.ready.eq(1), wait_now.eq(~cmd.valid),
                              ext_wr.addr.eq(e), ext_wr.data.eq(cmd.payload[:db])]
                 with m.If(cmd.valid):
                     m.d.comb += ext_wr.en.eq(1)
@@ -233,19 +273,31 @@ class BrainUnit(wiring.Component):
                     m.next = "SUMS"
 
             with m.State("SUMS"):
-                m.d.comb += [rsp.valid.eq(r_valid & ~r_last),
-                             rsp.payload.data.eq(self.r_data),
-                             val_wr.addr.eq(va), val_wr.data.eq(self.r_data)]
-                with m.If(r_valid & ~r_last & rsp.ready):
+                # module k's sums into the values, at full rate (the host waits for OUT)
+                m.d.comb += [sums.eq(1), val_wr.addr.eq(va), val_wr.data.eq(self.r_data)]
+                with m.If(r_valid & ~r_last):
                     m.d.comb += val_wr.en.eq(1)
                     m.d.sync += va.eq(va + 1)
                 with m.If(r_valid & r_last):
                     with m.If(k == K - 1):
                         m.d.sync += [k.eq(0), j.eq(0), va.eq(0), fresh.eq(0)]
-                        end_step()
+                        if KC:
+                            m.next = "OUT"
+                        else:
+                            end_step()
                     with m.Else():
                         m.d.sync += k.eq(k + 1)
                         m.next = "READ"
+
+            with m.State("OUT"):
+                # every module idle: the step's values to the host, one a cycle it takes
+                m.d.comb += [rsp.valid.eq(1), rsp.payload.data.eq(val_rd.data),
+                             val_rd.addr.eq(va), wait_now.eq(~rsp.ready)]
+                with m.If(rsp.ready):
+                    m.d.sync += va.eq(va + 1)
+                    with m.If(va == KC - 1):
+                        m.d.sync += va.eq(0)
+                        end_step()
 
             with m.State("ACK"):
                 m.d.comb += [rsp.valid.eq(1), rsp.payload.data.eq(ack),
@@ -254,10 +306,8 @@ class BrainUnit(wiring.Component):
                     m.next = "IDLE"
 
         m.d.comb += self.active.eq(~fsm.ongoing("IDLE"))
-        # acknowledges are dropped whenever they come; module cur's sums when the host takes them
-        sums = Signal()
-        m.d.comb += sums.eq(self.active & (rsp.valid & ~rsp.payload.last))
-        m.d.comb += self.r_ready.eq(self.r_last | Mux(sums & rsp.ready, Const(1, K) << k, 0))
+        # acknowledges are dropped whenever they come; module cur's sums taken in SUMS
+        m.d.comb += self.r_ready.eq(self.r_last | Mux(sums, Const(1, K) << k, 0))
         return m
 
     @staticmethod

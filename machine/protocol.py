@@ -26,6 +26,7 @@ command                opcode  argument        data words (host)   response befo
 ``MODULE``             0x30    k               --                  -- (ack: the module count)
 ``BRAIN_TABLE``        0x31    E               1 + K * n_inputs    -- (a resident array only)
 ``BRAIN_RUN``          0x32    n               n * E drives        n * K * n_channels values
+``BRAIN_STATUS``       0x33    --              --                  ``BRAIN_STATUS_WORDS`` words
 (any other)            --      --              --                  -- (ack opcode 0xFF)
 =====================  ======  ==============  ==================  ========================
 
@@ -38,7 +39,9 @@ array answers a ``k`` beyond its modules ``OP_ERROR << 24 | K << 8 | 0x30``.
 ``BRAIN_TABLE`` and ``BRAIN_RUN`` are answered by a *resident* module array (``ModuleArray(...,
 resident=True)``, ``hdl.resident``): a brain of ``K`` modules with its connection table on the
 chip, run for ``n`` brain steps without a host round trip (``brain_entry`` gives a table
-word's layout, ``docs/machine.md`` the whole).
+word's layout, ``docs/machine.md`` the whole); ``BRAIN_STATUS`` gives the cycles of the last
+of them as STATUS gives a machine's command's, so a host at the end of a serial line checks
+the brain's timing too (``decode_brain_status``).
 
 Cells are in raster order, one per data word, in the low bits (a segment: ``segment_bits``;
 a state word: the packed word of ``machine.phenotype``, 12 bits by default; a drive:
@@ -67,6 +70,7 @@ __all__ = [
     "check_modules", "data_words", "command_word", "split_word", "info_words", "GrowAck",
     "decode_grow", "Status", "decode_status", "OP_BRAIN_TABLE", "OP_BRAIN_RUN", "Feed",
     "brain_entry", "split_entry", "check_resident", "MAX_BRAIN_RUN", "ENTRY_BITS",
+    "OP_BRAIN_STATUS", "BRAIN_STATUS_WORDS", "BrainStatus", "decode_brain_status",
 ]
 
 
@@ -91,13 +95,15 @@ class Opcode(IntEnum):
     MODULE = 0x30
     BRAIN_TABLE = 0x31
     BRAIN_RUN = 0x32
+    BRAIN_STATUS = 0x33
     #: acknowledge opcode of an unknown command (its result is the unknown opcode)
     ERROR = 0xFF
 
 
 #: the opcodes as plain ints, for the gateware's case patterns
 OP_INFO, OP_STATUS, OP_LOAD_GENOTYPE, OP_WRITE_PHENOTYPE, OP_READ_PHENOTYPE, OP_GROW, \
-    OP_SIGNAL, OP_READ_OUTPUTS, OP_MODULE, OP_BRAIN_TABLE, OP_BRAIN_RUN, OP_ERROR = \
+    OP_SIGNAL, OP_READ_OUTPUTS, OP_MODULE, OP_BRAIN_TABLE, OP_BRAIN_RUN, OP_BRAIN_STATUS, \
+    OP_ERROR = \
     (int(op) for op in Opcode)
 #: most modules of one module array (``MODULE``'s argument and the error ack's count field)
 MAX_MODULES = 256
@@ -109,6 +115,11 @@ MAX_MODULES = 256
 #: data word not offered, a response word not taken); so a host at the end of a serial line
 #: checks the timing model: ``done - accepted - waits`` is the model's count
 STATUS_WORDS = 7
+#: BRAIN_STATUS: [cycles[31:0], cycles[47:32], accepted[31:0], done[31:0],
+#: accepted[47:32] | done[47:32] << 16, waits]: STATUS's words 1..6, of the last BRAIN_TABLE
+#: or BRAIN_RUN (whatever commands came between): ``done - accepted - waits`` is the timing
+#: model's count
+BRAIN_STATUS_WORDS = 6
 #: INFO: see ``info_words``
 INFO_WORDS = 8
 #: INFO word 5: the machine counts a channel's neurons by their input
@@ -299,3 +310,24 @@ def decode_status(words):
                   grown=bool(w0 >> GROWN_BIT & 1), cycles=lo | (hi & 0xFFFF) << 32,
                   last_accepted=acc_lo | (his & 0xFFFF) << 32,
                   last_done=done_lo | (his >> 16 & 0xFFFF) << 32, last_waits=waits)
+
+
+@dataclass(frozen=True)
+class BrainStatus:
+    """A resident array's BRAIN_STATUS answer: its cycle counter when the BRAIN_STATUS was
+    accepted, and when the last BRAIN_TABLE or BRAIN_RUN was accepted, when its ``done`` rose
+    and the cycles it waited on the host (a drive or table word not offered, a value not
+    taken): ``last_done - last_accepted - last_waits`` is the timing model's count."""
+
+    cycles: int
+    last_accepted: int
+    last_done: int
+    last_waits: int
+
+
+def decode_brain_status(words):
+    """The ``BrainStatus`` in BRAIN_STATUS's ``BRAIN_STATUS_WORDS`` response words."""
+    lo, hi, acc_lo, done_lo, his, waits = words
+    return BrainStatus(cycles=lo | (hi & 0xFFFF) << 32,
+                       last_accepted=acc_lo | (his & 0xFFFF) << 32,
+                       last_done=done_lo | (his >> 16 & 0xFFFF) << 32, last_waits=waits)

@@ -36,22 +36,28 @@ READ_OUTPUTS        ``C + 2``
 unknown opcode      2
 BRAIN_TABLE         ``K * n_in + 2`` (a resident array of ``K`` modules)
 BRAIN_RUN, n steps  ``1 + n * brain_step`` (below)
+BRAIN_STATUS        ``BRAIN_STATUS_WORDS + 1`` (= 7)
 ==================  ===========================================================
 
 A resident array (``hdl.resident``) runs one brain step of ``E`` external drives and ``s``
 signaling steps on its ``K`` modules as: the ``E`` drive words, then every module's SIGNAL
 word and ``n_in`` drives (``A = n_in + 1`` cycles a module, one after another, so the bursts
 of ``B = s * pass_period`` overlap), then every module's READ_OUTPUTS (``Q = C + 3``: issued
-when the module is done, its ``C`` sums streamed to the host, its acknowledge taken)::
+when the module is done, its ``C`` sums taken into the values, its acknowledge taken), then
+the ``K * C`` values streamed to the host::
 
-    brain_step = E + Q + max(K*A + (K-1)*Q,  A + B + (K-1)*Q,  K*A + B)
+    brain_step = E + Q + max(K*A + (K-1)*Q,  A + B + (K-1)*Q,  K*A + B) + K*C
+
+The host takes part only in the first and last phases, when every module is idle, so each
+cycle it keeps the array waiting (a drive not offered, a value not taken) adds exactly one:
+``done - accepted - waits`` (BRAIN_STATUS) is this count for any host.
 
 This module is the prediction; ``tests/hdl`` check the gateware against it on every command.
 """
 
 from .checks import check_int
 from .errors import ConfigError
-from .protocol import INFO_WORDS, STATUS_WORDS
+from .protocol import BRAIN_STATUS_WORDS, INFO_WORDS, STATUS_WORDS
 
 __all__ = ["Timing"]
 
@@ -149,13 +155,18 @@ class Timing:
         step, ``steps`` signaling steps a module): see the module docstring."""
         K = check_int(modules, "modules", lo=1)
         E, s = _count(external, "external"), check_int(steps, "steps", lo=1)
-        A, B, Q = self._config.n_inputs + 1, s * self.pass_period, self._config.n_channels + 3
-        return E + Q + max(K * A + (K - 1) * Q, A + B + (K - 1) * Q, K * A + B)
+        C = self._config.n_channels
+        A, B, Q = self._config.n_inputs + 1, s * self.pass_period, C + 3
+        return E + Q + max(K * A + (K - 1) * Q, A + B + (K - 1) * Q, K * A + B) + K * C
 
     def brain_run(self, brain_steps, modules, external, steps):
         """BRAIN_RUN of ``brain_steps`` brain steps (``brain_step`` each)."""
         n = _count(brain_steps, "brain_steps")
         return 1 + (n * self.brain_step(modules, external, steps) if n else 0)
+
+    def brain_status(self):
+        """BRAIN_STATUS on a resident array."""
+        return BRAIN_STATUS_WORDS + 1
 
     def command(self, name, **kw):
         """Cycles of a command by its protocol name (``"grow"``, ``"signal"``, ...)."""

@@ -186,6 +186,12 @@ MUTANTS = [Mutant(*m) for m in [
      "resident brain: a new table's first step sees the last run's values, not 0"),
     ("resident-clamp-unbounded", "hdl/resident.py", "Mux(value > cfg.drive_max, cfg.drive_max,",
      "Mux(0, cfg.drive_max,", "resident brain: a clamp connection's value not clamped at drive_max"),
+    # the resident brain's timing over any link (BRAIN_STATUS)
+    ("resident-out-wait-uncounted", "hdl/resident.py", "val_rd.addr.eq(va), wait_now.eq(~rsp.ready)",
+     "val_rd.addr.eq(va), wait_now.eq(0)",
+     "resident brain: a value the host does not take is not counted as a wait"),
+    ("resident-done-latched-early", "hdl/resident.py", "done_cycles.eq(cycles + 1)",
+     "done_cycles.eq(cycles)", "resident brain: BRAIN_STATUS's done cycle a cycle before done rises"),
 ]]
 
 

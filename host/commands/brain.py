@@ -7,8 +7,8 @@ and prints a summary; ``--grow`` also grows every module and counts its cells.
 ``DIR/trains.json`` (every external output's value per brain step; with ``--channels`` every
 module channel's too) and ``DIR/trains.png``.  On the gateware devices the brain is paged
 through one machine per configuration (``host.device.brain``) and the run prints the machine
-cycles per brain step; with ``--resident`` (sim, verilator) the brain is resident on one
-chip instead (``host.device.resident``).  Every device gives the same bytes; everything is checked (and the
+cycles per brain step; with ``--resident`` (sim, verilator, serial:PORT) the brain is resident
+on one chip instead (``host.device.resident``).  Every device gives the same bytes; everything is checked (and the
 gateware devices opened, the modules grown) before DIR is created (docs/brain.md).
 ``cbm brain grow FILE -o STATE.npz`` grows every module into a brain state file that ``run
 --state`` starts from; ``cbm brain show FILE --out DIR`` draws the module graph
@@ -37,6 +37,8 @@ GRAPH_FILE = "brain.png"
 DEVICES = ("engine", "emulator")
 #: the gateware devices whose STATUS cycle counters count the run's commands alone
 COUNTED = ("sim", "verilator")
+#: the devices a brain can be resident on (on a serial line BRAIN_STATUS times each command)
+RESIDENT = COUNTED + ("serial",)
 MAX_BRAIN_STEPS = 10_000_000
 
 
@@ -64,9 +66,10 @@ def configure(p):
     r.add_argument("--channels", action="store_true",
                    help="also record every module channel's value in trains.json")
     r.add_argument("--resident", action="store_true",
-                   help="with --device sim or verilator: the brain resident on one chip, a module "
-                        "array of one machine per module with the connection table on the chip "
-                        "(every module of one configuration), brain steps run without the host")
+                   help="with --device sim, verilator or serial:PORT (a board built with cbm "
+                        "build --resident): the brain resident on one chip, a module array of "
+                        "one machine per module with the connection table on the chip (every "
+                        "module of one configuration), brain steps run without the host")
     r.add_argument("--state", metavar="FILE", default=None,
                    help="start from this brain state (cbm brain grow) instead of growing")
     r.add_argument("--out", required=True, help="output folder")
@@ -203,7 +206,10 @@ def resident_lines(state, n_steps, counted=None):
     lines = [f"gateware (resident, one array of {K} {_box(cfg)} module{'s' if K != 1 else ''}): "
              f"{state.cycles_per_step} machine cycles per brain step by the timing model; table "
              f"{state.chip.timing.brain_table(K)} cycles, growth {state.growth_cycles} cycles"]
-    if counted is not None:
+    if counted is None:
+        lines.append("every BRAIN_RUN's cycles checked against the timing model by BRAIN_STATUS "
+                     "(done - accepted - the cycles it waited on the line)")
+    else:
         want = run_cycles(state, n_steps)
         runs = -(-n_steps // RUN_CHUNK)
         lines.append(f"gateware counted {counted} cycles in {n_steps} brain steps ({n_steps} x "
@@ -255,9 +261,9 @@ def _run(args):
         from machine.brain_state import load_brain_state
         growth = load_brain_state(args.state, brain)
     paged = None
-    if args.resident and (isinstance(device, str) or device.kind.value not in COUNTED):
-        raise ConfigError(f"--resident: a resident brain runs on --device sim or verilator, "
-                          f"not {device if isinstance(device, str) else device.name}")
+    if args.resident and (isinstance(device, str) or device.kind.value not in RESIDENT):
+        raise ConfigError(f"--resident: a resident brain runs on --device sim, verilator or "
+                          f"serial:PORT, not {device if isinstance(device, str) else device.name}")
     if device == "engine":
         from engine.brain import run_brain
     elif device == "emulator":
@@ -275,17 +281,19 @@ def _run(args):
         kw = {} if paged is None else {"state": paged}
         if growth is not None:
             kw["state"] = (engine_brain_state if device == "engine" else emulator_brain_state)(brain, growth)
-        if args.resident:       # module 0's counter: twice, to take out the reading's own cycles
+        counted = args.resident and device.kind.value in COUNTED
+        before = None
+        if counted:             # module 0's counter: twice, to take out the reading's own cycles
             first = paged.counter()
             before = [paged.counter()]
             base = before[0] - first
-        else:
+        elif not args.resident:
             before = paged.counters() if paged is not None and device.kind.value in COUNTED else None
         trace = run_brain(brain, inputs, n_steps, channels=args.channels,
                           progress=lambda done: bar.update(done) if done % 16 == 0 or done == n_steps else None,
                           **kw)
         after = None
-        if args.resident:
+        if counted:
             after = [paged.counter()]
         elif before is not None:
             after = paged.counters()
@@ -306,7 +314,7 @@ def _run(args):
     print(f"brain {args.brain}, device {name}: {n_steps} brain steps of {brain.steps} signaling "
           f"steps; active steps: {active}")
     if args.resident:
-        for line in resident_lines(paged, n_steps, after[0] - before[0] - base):
+        for line in resident_lines(paged, n_steps, after[0] - before[0] - base if counted else None):
             print(line)
     elif paged is not None:
         for line in cycle_lines(paged, n_steps, before, after):

@@ -12,11 +12,12 @@ from typing import Callable
 
 import numpy as np
 
-from machine.protocol import (INFO_WORDS, MAX_BRAIN_RUN, MAX_MODULES, MAX_STEPS, OP_BRAIN_RUN,
-                              OP_BRAIN_TABLE, OP_GROW, OP_INFO, OP_LOAD_GENOTYPE, OP_MODULE,
+from machine.protocol import (BRAIN_STATUS_WORDS, INFO_WORDS, MAX_BRAIN_RUN, MAX_MODULES,
+                              MAX_STEPS, OP_BRAIN_RUN, OP_BRAIN_STATUS, OP_BRAIN_TABLE, OP_GROW, OP_INFO, OP_LOAD_GENOTYPE, OP_MODULE,
                               OP_READ_OUTPUTS, OP_READ_PHENOTYPE, OP_SIGNAL, OP_STATUS,
                               OP_WRITE_PHENOTYPE, STATUS_WORDS, Feed, command_word, decode_grow,
-                              decode_status, info_words, split_entry, split_word)
+                              decode_brain_status, decode_status, info_words, split_entry,
+                              split_word)
 from machine.checks import check_int
 from machine.chromosome import validate_segments
 from machine.config import check_drives
@@ -173,6 +174,12 @@ class Protocol:
             return np.array([_signed32(w) for w in words], np.int64).reshape(n, K * C)
         return Request("brain_run", OP_BRAIN_RUN, [command_word(OP_BRAIN_RUN, n)]
                        + [int(v) for v in d.reshape(-1)], n * K * C + 1, dec)
+
+    def brain_status(self):
+        """A resident array's cycles of its last BRAIN_TABLE or BRAIN_RUN:
+        ``machine.protocol.BrainStatus``."""
+        return Request("brain_status", OP_BRAIN_STATUS, [command_word(OP_BRAIN_STATUS)],
+                       BRAIN_STATUS_WORDS + 1, lambda words, _: decode_brain_status(words))
 
     def raw(self, opcode, arg=0, data=(), n_response=1, ack_opcode=None):
         """Any command word (for tests of the machine's answer to an unknown opcode)."""

@@ -8,9 +8,11 @@ BRAIN_RUN runs any number of brain steps on the chip: the host streams the exter
 and gets every channel's value per brain step back, with no round trip per step
 (``docs/brain.md``, "Resident mode").  Every command's cycles are checked against the
 timing model.  The same API as ``emulator.brain`` (``BrainState``, ``run_brain``) on the
-devices ``sim`` (the Amaranth simulation) and ``verilator``; a brain of several
-configurations, or of more modules than the array, is refused in one line (the paged
-mode, ``host.device.brain``, runs those).
+devices ``sim`` (the Amaranth simulation), ``verilator`` and ``serial:PORT`` (a board built
+by ``cbm build --resident --modules K``, or the Verilated serial top: the array's size is
+the board's, and every brain command is timed through BRAIN_STATUS, so the timing model is
+checked whatever the line's speed); a brain of several configurations, or of more modules
+than the array, is refused in one line (the paged mode, ``host.device.brain``, runs those).
 """
 
 import numpy as np
@@ -26,12 +28,23 @@ from .protocol import Protocol
 from .spec import DeviceKind, DeviceSpec
 
 __all__ = ["BrainState", "run_brain", "brain_table", "resident_config", "open_chip", "Chip",
-           "DEVICES", "RUN_CHUNK", "run_cycles"]
+           "DEVICES", "RUN_CHUNK", "run_cycles", "line_run_steps"]
 
 #: the devices a resident brain runs on
-DEVICES = (DeviceKind.SIM, DeviceKind.VERILATOR)
+DEVICES = (DeviceKind.SIM, DeviceKind.VERILATOR, DeviceKind.SERIAL)
 #: brain steps per BRAIN_RUN (the progress shown between them; the values carry over)
 RUN_CHUNK = 256
+
+
+def line_run_steps(frame_words, values, external):
+    """The most brain steps one BRAIN_RUN may take over a serial link of ``frame_words``-word
+    frames (``machine.serial_format``), ``values`` channel values and ``external`` drives a
+    brain step; None for any number.  The link forwards a command frame's words without
+    reading the line, so it takes no RACK meanwhile, and it holds the machine's responses
+    once a full response frame waits for its RACK: every drive word of a run must be taken
+    before more than one frame of values is out, ``frame_words // values + 1`` steps (with
+    no external inputs the run's one word is taken at once: any number)."""
+    return None if external == 0 else frame_words // values + 1
 
 
 def resident_config(brain: Brain, modules=None):
@@ -103,18 +116,57 @@ class Chip:
         self.transport.close()
 
 
+def _devices():
+    return ", ".join(d.value for d in DEVICES[:-1]) + f" or {DEVICES[-1].value}:PORT"
+
+
 def open_chip(spec, design, modules):
-    """A resident array of ``modules`` modules of ``design`` on ``spec`` (sim or verilator)."""
+    """A resident array of ``modules`` modules of ``design`` on ``spec`` (sim or verilator);
+    on a serial port the board's array, whatever its size (``Chip.modules``; ``modules``
+    is then the least it must have), once its INFO describes ``design``."""
     if spec.kind is DeviceKind.SIM:
         from .sim import SimTransport
         transport = SimTransport(design, modules=modules, resident=True)
     elif spec.kind is DeviceKind.VERILATOR:
         from .verilator import verilator_transport
         transport = verilator_transport(design, modules, resident=True)
+    elif spec.kind is DeviceKind.SERIAL:
+        return _serial_chip(spec, design, modules)
     else:
-        raise ConfigError(f"--device {spec.name}: a resident brain runs on "
-                          f"{' or '.join(d.value for d in DEVICES)}")
+        raise ConfigError(f"--device {spec.name}: a resident brain runs on {_devices()}")
     return Chip(transport, design, modules, f"{spec.kind.value} resident array")
+
+
+def _serial_chip(spec, design, modules):
+    """The resident array of the board on ``spec``'s one port: its INFO must describe
+    ``design`` and MODULE's acknowledge gives its size, at least ``modules``."""
+    from machine.protocol import OP_MODULE, split_word
+    from .protocol_device import _info_difference
+    from .serial import SerialTransport
+    if len(spec.ports) != 1:
+        raise ConfigError(f"--device {spec.name}: a resident brain runs on one board, so name "
+                          f"one port, not {len(spec.ports)}")
+    transport = SerialTransport(spec.ports[0], design, spec.baud)
+    name = f"resident array on serial port {spec.ports[0]}"
+    try:
+        chip = Chip(transport, design, modules, name)
+        p, t = chip.protocol, chip.timing
+        words = chip.run(p.info(), t.info())
+        if list(words) != list(p.expected_info()):
+            raise DeviceError(f"{name}: INFO does not describe this configuration: "
+                              f"{_info_difference(list(words), list(p.expected_info()))}")
+        op, size = split_word(transport.transact(p.module(0))[0][-1])
+        if op != OP_MODULE:
+            raise DeviceError(f"{name}: MODULE refused (a board of one machine, not a resident "
+                              f"array: cbm build --resident --modules K)")
+        if size < modules:
+            raise ConfigError(f"--device {spec.name}: the board's array has {size} modules, the "
+                              f"brain {modules} (the paged mode runs it)")
+        chip.modules = size
+    except BaseException:
+        transport.close()
+        raise
+    return chip
 
 
 class BrainState:
@@ -127,16 +179,17 @@ class BrainState:
     def __init__(self, brain: Brain, device="verilator", lanes=None, modules=None):
         self.brain = brain
         config = resident_config(brain, modules)
-        K = self.modules = len(brain.modules) if modules is None else modules
+        K = len(brain.modules) if modules is None else modules
         self.spec = DeviceSpec.parse(device, lanes)
         if self.spec.kind not in DEVICES:
-            raise ConfigError(f"--device {self.spec.name}: a resident brain runs on "
-                              f"{' or '.join(d.value for d in DEVICES)}")
+            raise ConfigError(f"--device {self.spec.name}: a resident brain runs on {_devices()}")
         self.design = design = self.spec.design(config)
-        table = brain_table(brain, K)
+        brain_table(brain, K)                       # refuses a brain that does not fit first
         self.chip = chip = open_chip(self.spec, design, K)
         p, t = chip.protocol, chip.timing
         try:
+            K = self.modules = chip.modules         # a board's array may be larger
+            table = brain_table(brain, K)
             # a resident array answers a run of no steps; any other machine refuses it
             probe = p.brain_run(K, np.zeros((0, 0), np.int64))
             if chip.transport.transact(probe)[0] != probe.words:
@@ -153,6 +206,10 @@ class BrainState:
                 self._grow_cycles += t.grow(g.ticks)
             self.n_external = len(brain.inputs)
             chip.run(p.brain_table(K, brain.steps, table, self.n_external), t.brain_table(K))
+            #: brain steps a BRAIN_RUN at most (None: any), the link's limit on a serial line
+            self.max_run = (line_run_steps(chip.transport.frame_words, K * config.n_channels,
+                                           self.n_external)
+                            if self.spec.kind is DeviceKind.SERIAL else None)
         except BaseException:
             chip.close()
             raise
@@ -171,11 +228,19 @@ class BrainState:
 
     def run(self, external):
         """``len(external)`` brain steps in one BRAIN_RUN (``external``: ``(n, inputs)``
-        checked drives); every channel's value per step, ``(n, channels)`` flat."""
+        checked drives; on a serial line in runs of ``max_run`` steps at most); every
+        channel's value per step, ``(n, channels)`` flat."""
         ext = np.asarray(external, np.int64).reshape(-1, self.n_external)
-        t = self.chip.timing
-        got = self.chip.run(self.chip.protocol.brain_run(self.modules, ext),
-                            t.brain_run(ext.shape[0], self.modules, self.n_external, self.brain.steps))
+        t, n = self.chip.timing, ext.shape[0]
+        step = n if self.max_run is None else self.max_run
+        parts = []
+        for a in range(0, n, max(step, 1)):
+            e = ext[a:a + step]
+            parts.append(self.chip.run(self.chip.protocol.brain_run(self.modules, e),
+                                       t.brain_run(e.shape[0], self.modules, self.n_external,
+                                                   self.brain.steps)))
+        got = (np.concatenate(parts) if parts else
+               np.zeros((0, self.modules * self.design.config.n_channels), np.int64))
         flat = got[:, :self.brain.n_channels_total]
         if flat.shape[0]:
             self.values = flat[-1].copy()

@@ -8,13 +8,16 @@ machine acknowledges it (a damaged or cut frame is answered with a NAK and never
 machine); response frames are checked the same way and asked for again when damaged or
 missing.  After every command a STATUS reads the machine's cycle counter latched when the
 command was accepted and when its ``done`` rose, so ``ProtocolDevice`` checks every command
-against the timing model exactly as for the simulated machines.  ``stats`` counts what the
-link had to repair.
+against the timing model exactly as for the simulated machines.  On a resident module
+array (a board built with ``cbm build --resident``, ``host.device.resident``) a
+BRAIN_STATUS follows BRAIN_TABLE and BRAIN_RUN instead, and MODULE, which the array answers
+itself, is followed by nothing.  ``stats`` counts what the link had to repair.
 """
 
 import time
 
 from machine import serial_format as fmt
+from machine.protocol import OP_BRAIN_RUN, OP_BRAIN_STATUS, OP_BRAIN_TABLE, OP_MODULE, split_word
 
 from .base import DeviceError
 from .protocol import Protocol
@@ -127,6 +130,8 @@ class SerialTransport:
                 if f is None:
                     self.stats["cmd_timeouts"] += 1
                     self._dec.clear()
+                    if self._early:                         # a response frame may wait for us
+                        self._send(fmt.RACK, (self._rsp_seq - 1) & 0xFF)
                     break                                   # resend
                 kind, fseq, fwords, ok = f
                 if ok and kind == fmt.CACK and fseq == seq:
@@ -136,7 +141,10 @@ class SerialTransport:
                     self.stats["cmd_naks"] += 1
                     break                                   # resend
                 if ok and kind in (fmt.DATA, fmt.DATA_LAST):
-                    self._early.append(f)                   # a response already: keep it
+                    # a response while this frame's words are still being taken (a resident
+                    # brain's values between its drives): taken and acknowledged now, or
+                    # the machine, holding it, would never take the rest
+                    self._take_early(kind, fseq, fwords)
                     continue
                 if not ok:
                     self.stats["rsp_bad"] += 1
@@ -145,6 +153,18 @@ class SerialTransport:
         raise DeviceError(f"serial port {self.port}: command frame {seq} not acknowledged "
                           f"after {self.retries} tries")
 
+    def _take_early(self, kind, seq, words):
+        """A response frame that came while command frames were being sent: kept and
+        acknowledged if it is the next one (a repeat of one taken is dropped; a time-out asks
+        for what follows)."""
+        if seq != self._rsp_seq:
+            self.stats["rsp_duplicates"] += 1
+            return
+        self.stats["rsp_frames"] += 1
+        self._early.append((kind, words))
+        self._send(fmt.RACK, seq)
+        self._rsp_seq = (seq + 1) & 0xFF
+
     def _words(self, request_words, n_response):
         """Send a request's words; its response packet (up to and with the acknowledge)."""
         start = time.monotonic()
@@ -152,8 +172,11 @@ class SerialTransport:
         B = self.frame_words
         for i in range(0, len(request_words), B):
             self._send_command_frame(request_words[i:i + B], start)
-        self._pending[:0] = self._early
-        packet = []
+        packet = [w for _, words in self._early for w in words]
+        if self._early and self._early[-1][0] == fmt.DATA_LAST:
+            return packet
+        if len(packet) > n_response:
+            raise DeviceError(f"serial port {self.port}: response longer than {n_response} words")
         while True:
             f = self._next_frame(time.monotonic() + self.timeout)
             if f is None:
@@ -190,11 +213,21 @@ class SerialTransport:
     def transact(self, request):
         """``(packet, accepted, done)``: the response and the cycles the machine latched, the
         accept cycle advanced by the cycles the command waited on this (slow) host, so that
-        ``done - accepted`` is the count of a host at full rate (the timing model's)."""
+        ``done - accepted`` is the count of a host at full rate (the timing model's).  A
+        brain command is timed by BRAIN_STATUS (``None, None`` where it was refused);
+        MODULE and BRAIN_STATUS are not timed (``None, None``)."""
         if self._ser is None:
             raise DeviceError("the serial device has been closed")
         packet = self._words(request.words, request.n_response)
-        status = self._protocol.status()
+        op = request.words[0] >> 24
+        if op in (OP_MODULE, OP_BRAIN_STATUS):
+            return packet, None, None
+        if op in (OP_BRAIN_TABLE, OP_BRAIN_RUN):
+            if not packet or split_word(packet[-1])[0] != op:   # refused: not resident, a bad table
+                return packet, None, None
+            status = self._protocol.brain_status()
+        else:
+            status = self._protocol.status()
         st = status.decode(self._words(status.words, status.n_response))
         return packet, st.last_accepted + st.last_waits, st.last_done
 

@@ -1,7 +1,8 @@
 """The Verilated serial top behind a TCP port: a serial line for tests without hardware.
 
 ``VerilatedSerial(design, divisor)`` compiles the machine behind its serial link and UART
-(``hdl.serial_top``; ``host.device.verilator.build_library(..., serial=...)``), listens on
+(``hdl.serial_top``; ``modules`` and ``resident``: a module array there, as on a board built
+with ``cbm build --modules K [--resident]``; ``host.device.verilator.build_library(..., serial=...)``), listens on
 ``127.0.0.1`` (an ephemeral port; ``url`` is ``socket://127.0.0.1:PORT``, which pyserial's
 ``serial_for_url`` opens) and, in a thread, bridges the one connection it accepts to the
 model's UART: bytes from the socket are sent on the top's ``rx`` pin bit by bit, bytes the
@@ -86,7 +87,7 @@ class VerilatedSerial:
     """One Verilated serial machine served on a loopback TCP port (see the module docstring)."""
 
     def __init__(self, design, divisor=8, faults=None, chunk=4000, frame_words=None,
-                 timeout_bits=None, host_bit_cycles=None):
+                 timeout_bits=None, host_bit_cycles=None, modules=1, resident=False):
         period = round(256 * (divisor if host_bit_cycles is None else host_bit_cycles))
         if not 4 * 256 <= period < 1 << 30:
             raise DeviceError(f"host_bit_cycles must be at least 4 clock cycles, not "
@@ -96,6 +97,8 @@ class VerilatedSerial:
             opts["frame_words"] = frame_words
         if timeout_bits is not None:
             opts["timeout_bits"] = timeout_bits
+        if modules != 1 or resident is not False:
+            opts.update(modules=modules, resident=resident)
         self._lib = _load(build_library(design, serial=opts))
         self._h = self._lib.cbms_new(period)
         self.divisor = divisor

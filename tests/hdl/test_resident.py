@@ -59,7 +59,19 @@ class _Host:
         r = await self.driver.run(self.ctx, req, max_cycles=200_000)
         if cycles is not None:
             assert r.cycles == cycles, f"{req.name}: {r.cycles} cycles, the model says {cycles}"
+        self.last = r
         return r.result
+
+    async def brain_status(self, of=None):
+        """BRAIN_STATUS after the brain command ``of`` (default the last command): the
+        accept and done cycles the testbench saw it take (the array's counter and the
+        testbench's count cycles from the same start), no waits on a host at full rate;
+        its own cycles the model's."""
+        r = self.last if of is None else of
+        st = await self(self.p.brain_status(), self.t.brain_status())
+        assert (st.last_accepted, st.last_done, st.last_waits) == (r.accepted, r.done, 0)
+        assert st.cycles == self.last.accepted
+        return st
 
     async def grow(self, brain):
         p, t = self.p, self.t
@@ -98,9 +110,17 @@ def test_random_brains_run_resident_as_on_the_golden_model_cycle_for_cycle(seed)
         p, t = h.p, h.t
         await h.grow(brain)
         await h(p.brain_table(K, brain.steps, brain_table(brain), E), t.brain_table(K))
+        await h.brain_status()
         # two runs continue one brain: 4 steps, then 2
         a = await h(p.brain_run(K, ext[:4]), t.brain_run(4, K, E, brain.steps))
+        await h.brain_status()
         b = await h(p.brain_run(K, ext[4:]), t.brain_run(2, K, E, brain.steps))
+        run = h.last
+        await h(p.module(1))                # a brain status whatever came between
+        await h(p.read_outputs())
+        first = await h.brain_status(run)
+        again = await h(p.brain_status())
+        assert (again.last_accepted, again.last_done) == (first.last_accepted, first.last_done)
         got["values"] = np.concatenate([a, b])
         got["states"] = await h.states(brain)
         assert (await h(p.brain_run(K, ext[:0]), 1)).shape == (0, K * cfg.n_channels)   # at once
@@ -152,7 +172,9 @@ def _stream(array, words, n_packets, rng, slow_host=0.3, max_cycles=100_000):
 
 def test_a_slow_host_gets_the_same_brain():
     """Gaps between the host's words (drives included) and answers taken late: the same
-    values and states (the modules wait, nothing is lost or taken twice)."""
+    values and states (the modules wait, nothing is lost or taken twice), and BRAIN_STATUS
+    counts every cycle the host kept the unit waiting: ``done - accepted - waits`` is the
+    model's count for the table and the run."""
     brain = _brain(SEEDS[0])
     cfg = brain.modules[0].config
     K, E, n = len(brain.modules), len(brain.inputs), 4
@@ -164,15 +186,21 @@ def test_a_slow_host_gets_the_same_brain():
     reqs = []
     for k, mod in enumerate(brain.modules):
         reqs += [p.module(k), p.load_genotype(mod.segments), p.grow()]
-    reqs += [p.brain_table(K, brain.steps, brain_table(brain), E), p.brain_run(K, ext)]
+    reqs += [p.brain_table(K, brain.steps, brain_table(brain), E), p.brain_status(),
+             p.brain_run(K, ext), p.brain_status()]
     for k in range(K):
         reqs += [p.module(k), p.read_phenotype()]
     packets = _stream(ModuleArray(design, K, resident=True), [w for r in reqs for w in r.words],
                       len(reqs), rng)
     res = [r.decode(pk) for r, pk in zip(reqs, packets)]
-    np.testing.assert_array_equal(res[3 * K + 1], want)
-    for s, w in zip(res[3 * K + 3::2], _words(g.phenotypes(), brain)):
+    np.testing.assert_array_equal(res[3 * K + 2], want)
+    for s, w in zip(res[3 * K + 5::2], _words(g.phenotypes(), brain)):
         np.testing.assert_array_equal(s, w)
+    t = design.timing
+    for st, cycles in ((res[3 * K + 1], t.brain_table(K)),
+                       (res[3 * K + 3], t.brain_run(n, K, E, brain.steps))):
+        assert st.last_waits > 0                       # the slow host did keep it waiting
+        assert st.last_done - st.last_accepted - st.last_waits == cycles
 
 
 def test_a_new_table_starts_from_zero_values():
@@ -251,7 +279,7 @@ def test_each_term_of_the_brain_step_formula(spec, K, steps, term):
     A, B, Q = cfg.n_inputs + 1, steps * t.pass_period, cfg.n_channels + 3
     terms = [K * A + (K - 1) * Q, A + B + (K - 1) * Q, K * A + B]
     assert max(terms) == terms[term] and terms.count(max(terms)) == 1
-    assert t.brain_step(K, 1, steps) == 1 + Q + terms[term]
+    assert t.brain_step(K, 1, steps) == 1 + Q + terms[term] + K * cfg.n_channels
     ext = random_inputs(brain, 5, rng)
     want = np.concatenate(golden.run_brain(brain, ext, 5, channels=True).channels, 1)
     got = []
@@ -323,9 +351,10 @@ def test_a_plain_array_answers_brain_commands_as_unknown():
     async def body(ctx, driver):
         h = _Host(ctx, driver, design)
         seen.append(await h(p.raw(proto.OP_BRAIN_RUN, 0, ack_opcode=proto.OP_ERROR)))
+        seen.append(await h(p.raw(proto.OP_BRAIN_STATUS, ack_opcode=proto.OP_ERROR)))
 
     _simulate(ModuleArray(design, 2), body)
-    assert seen == [proto.OP_BRAIN_RUN]
+    assert seen == [proto.OP_BRAIN_RUN, proto.OP_BRAIN_STATUS]
 
 
 def test_bad_parameters_and_encodings_are_refused():

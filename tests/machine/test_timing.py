@@ -110,20 +110,23 @@ def test_bad_arguments():
 
 
 def test_resident_command_cycles_worked_by_hand():
-    """BRAIN_TABLE and BRAIN_RUN (machine.timing's docstring), worked out by hand on a
-    6x4x5 design of 2 lanes (pass period 79) in each of the three regimes of a brain step:
-    A = n_in + 1 cycles to start a module, B = s * 79 its burst, Q = C + 3 its outputs."""
+    """BRAIN_TABLE, BRAIN_RUN and BRAIN_STATUS (machine.timing's docstring), worked out by
+    hand on a 6x4x5 design of 2 lanes (pass period 79) in each of the three regimes of a
+    brain step: A = n_in + 1 cycles to start a module, B = s * 79 its burst, Q = C + 3 its
+    outputs, then K * C values to the host."""
     t = Design(cfg("6x4x5", n_in=7, n_ch=3), 2).timing      # A 8, Q 6
     assert t.brain_table(1) == 7 + 2 and t.brain_table(3) == 21 + 2
-    # one module: start, burst, outputs: 2 drives + 6 + (8 + 79)
-    assert t.brain_step(1, 2, 1) == 2 + 6 + 87
-    # three modules, bursts overlapping: the last starts at 24, ends 79 later, then its outputs
-    assert t.brain_step(3, 0, 1) == 6 + 24 + 79
+    # one module: start, burst, outputs, its 3 values: 2 drives + 6 + (8 + 79) + 3
+    assert t.brain_step(1, 2, 1) == 2 + 6 + 87 + 3
+    # three modules, bursts overlapping: the last starts at 24, ends 79 later, then its
+    # outputs and the 9 values
+    assert t.brain_step(3, 0, 1) == 6 + 24 + 79 + 9
     # twenty modules: their outputs (19 x 6 after the first's) outlast the last burst
-    assert t.brain_step(20, 1, 1) == 1 + 6 + 160 + 114
+    assert t.brain_step(20, 1, 1) == 1 + 6 + 160 + 114 + 60
     # outputs longer than a start (Q 8 > A 3): the first burst, then every module's outputs
     t2 = Design(cfg("6x4x5", n_in=2, n_ch=5), 2).timing
-    assert t2.brain_step(2, 0, 1) == 8 + 3 + 79 + 8
+    assert t2.brain_step(2, 0, 1) == 8 + 3 + 79 + 8 + 10
     assert t.brain_run(0, 3, 0, 1) == 1
-    assert t.brain_run(4, 3, 0, 1) == 1 + 4 * 109
-    assert t.brain_run(2, 1, 2, 3) == 1 + 2 * (2 + 6 + 8 + 3 * 79)
+    assert t.brain_run(4, 3, 0, 1) == 1 + 4 * 118
+    assert t.brain_run(2, 1, 2, 3) == 1 + 2 * (2 + 6 + 8 + 3 * 79 + 3)
+    assert t.brain_status() == 6 + 1

@@ -106,15 +106,38 @@ def test_run_resident_on_verilator_writes_the_same_bytes(work):
         assert rc == 0, err
         runs[device] = (work / f"out-{device}" / "trains.json").read_bytes()
     assert runs["verilator"] == runs["engine"]
-    assert ("gateware (resident, one array of 3 2x2x2 cho-song modules): 100 machine cycles per "
+    assert ("gateware (resident, one array of 3 2x2x2 cho-song modules): 103 machine cycles per "
             "brain step by the timing model; table 14 cycles, growth ") in out
-    assert "gateware counted 602 cycles in 6 brain steps (6 x 100 + 2 x 1 BRAIN_RUN: as predicted)" in out
+    assert "gateware counted 620 cycles in 6 brain steps (6 x 103 + 2 x 1 BRAIN_RUN: as predicted)" in out
+
+
+def test_run_resident_on_a_board_over_the_serial_line_writes_the_same_bytes(work):
+    """``--resident --device serial:URL`` on the Verilated serial top of a resident array
+    (what ``cbm build --modules 3 --resident`` puts on a board): the engine's bytes, and
+    the line that says every BRAIN_RUN was timed through BRAIN_STATUS."""
+    from host.device.spec import DeviceSpec
+    from host.device.verilator_serial import VerilatedSerial
+    brain = Brain.load(work / "brains" / "trio.json")
+    design = DeviceSpec.parse("verilator").design(brain.modules[0].config)
+    argv = ["brain", "run", "brains/trio.json", "--steps", "7", "--inputs",
+            "brains/trio.inputs.json", "--channels"]
+    assert _call(work, argv + ["--device", "engine", "--out", "out-engine"])[0] == 0
+    with VerilatedSerial(design, divisor=8, modules=3, resident=True) as board:
+        rc, out, err = _call(work, argv + ["--resident", "--device", f"serial:{board.url}",
+                                           "--out", "out-serial"])
+    assert rc == 0, err
+    assert ((work / "out-serial" / "trains.json").read_bytes()
+            == (work / "out-engine" / "trains.json").read_bytes())
+    assert ("gateware (resident, one array of 3 2x2x2 cho-song modules): 103 machine cycles per "
+            "brain step by the timing model; table 14 cycles, growth ") in out
+    assert ("every BRAIN_RUN's cycles checked against the timing model by BRAIN_STATUS (done - "
+            "accepted - the cycles it waited on the line)") in out
 
 
 @pytest.mark.parametrize("argv, words", [
     (["--steps", "4", "--device", "sim", "--resident"],
      "resident mode needs every module of one configuration; this brain has 2 (the paged mode runs it)"),
-    (["--steps", "4", "--resident"], "--resident: a resident brain runs on --device sim or verilator, not engine"),
+    (["--steps", "4", "--resident"], "--resident: a resident brain runs on --device sim, verilator or serial:PORT, not engine"),
     (["--steps", "0"], "--steps must be an integer in 1..10000000"),
     (["--steps", "-3"], "--steps must be an integer"),
     (["--steps", "x"], "--steps"),

@@ -3,7 +3,9 @@
 fan-in, both modes) on Verilator and on the Amaranth simulator; outputs, every channel,
 the growth the modules did on the chip and the final states identical; the brain steps'
 cycles of the timing model equal to what module 0's STATUS counter counts; a brain in a
-larger array; the shipped example; the brains resident mode refuses."""
+larger array; a board on a serial line (the Verilated serial top of a resident array), with
+and without damaged bytes, every brain command timed by BRAIN_STATUS; the shipped example;
+the brains resident mode refuses."""
 
 import numpy as np
 import pytest
@@ -15,6 +17,9 @@ from machine.brain import Brain
 
 import host.device.resident as resident
 from brain_cases import random_brain_dict, random_inputs
+from host.device.base import DeviceError
+from host.device.spec import DeviceSpec
+from host.device.verilator_serial import ByteFaults, VerilatedSerial
 from machine.errors import ConfigError
 from repo_paths import BRAINS
 
@@ -87,13 +92,63 @@ def test_more_random_brains_resident_on_verilator(seed):
     _check(seed, "verilator", 10)
 
 
+@pytest.mark.parametrize("faulty", [False, True], ids=["clean", "faults"])
+def test_a_brain_resident_on_a_board_over_the_serial_line(faulty):
+    """A board's resident array of 4 modules (the Verilated serial top, as ``cbm build
+    --resident --modules 4`` builds it) for a brain of 3, through pyserial's socket://: the
+    array's size taken from the board; grown there, 12 brain steps whose drives (36 words)
+    and values (48) cross several frames each way, in BRAIN_RUNs the link can carry; the same as the golden model; every
+    command's cycles checked (the brain's by BRAIN_STATUS: the line kept the array waiting,
+    and done - accepted - waits is the model's count).  With faults, damaged and lost bytes
+    both ways, inside the brain run too, are repaired by the link."""
+    brain = _brain(VERILATOR_SEEDS[0])
+    n = 12
+    inputs = random_inputs(brain, n, np.random.default_rng(1))
+    design = DeviceSpec.parse("verilator").design(resident.resident_config(brain))
+    # (the brain run's bytes: about 620..870 to the board, 920..1290 to the host)
+    faults = ByteFaults(flip_to_device={100, 700}, drop_to_device={800},
+                        flip_to_host={50, 1000}, drop_to_host={1200}) if faulty else None
+    with VerilatedSerial(design, divisor=8, modules=4, resident=True, faults=faults) as board:
+        st, _ = _same_run(brain, inputs, n, f"serial:{board.url}")
+        with st:
+            assert st.modules == 4
+            # runs of 5 steps: 16-word frames, 4 values a step (line_run_steps), 12 = 5 + 5 + 2
+            assert st.max_run == 5 == resident.line_run_steps(16, 4, 3)
+            t, p = st.chip.timing, st.chip.protocol
+            b = st.chip.run(p.brain_status())
+            assert b.last_waits > 0
+            assert b.last_done - b.last_accepted - b.last_waits == t.brain_run(2, 4, 3, brain.steps)
+            stats = dict(st.chip.transport.stats)
+    if faulty:
+        assert len(faults.done) == 6                       # every planned fault happened
+        assert stats["cmd_naks"] + stats["cmd_timeouts"] >= 1
+        assert stats["rsp_bad"] + stats["rsp_timeouts"] >= 1
+    else:
+        assert stats["cmd_naks"] == stats["rsp_bad"] == stats["cmd_timeouts"] == 0
+
+
+def test_a_board_without_a_resident_array_is_refused_in_one_line():
+    brain = _brain(VERILATOR_SEEDS[0])
+    design = DeviceSpec.parse("verilator").design(resident.resident_config(brain))
+    with VerilatedSerial(design, divisor=8) as board:
+        with pytest.raises(DeviceError, match=r"^resident array on serial port socket://127\.0\.0\.1:"
+                                              r"\d+: MODULE refused \(a board of one machine, not a "
+                                              r"resident array: cbm build --resident --modules K\)$"):
+            resident.BrainState(brain, f"serial:{board.url}")
+    with VerilatedSerial(design, divisor=8, modules=2, resident=True) as board:
+        with pytest.raises(ConfigError, match=r"^--device serial:socket://127\.0\.0\.1:\d+: the "
+                                              r"board's array has 2 modules, the brain 3 \(the paged "
+                                              r"mode runs it\)$"):
+            resident.BrainState(brain, f"serial:{board.url}")
+
+
 def test_the_resident_example_on_verilator():
     brain = Brain.load(BRAINS / "trio.json")
     inputs = brain.load_inputs(BRAINS / "trio.inputs.json", 12)
     st, tg = _same_run(brain, inputs, 12, "verilator")
     with st:
         assert (tg.outputs != 0).any()
-        assert st.cycles_per_step == 100         # docs/brain.md gives this figure
+        assert st.cycles_per_step == 103         # docs/brain.md gives this figure
         assert st.chip.timing.brain_table(3) == 14
 
 
@@ -112,5 +167,5 @@ def test_too_small_an_array_and_other_devices_are_refused():
     with pytest.raises(ConfigError, match=r"^resident mode needs a module a machine; the brain has "
                                           r"2 modules, the array 1 \(the paged mode runs it\)$"):
         resident.BrainState(brain, "sim", modules=1)
-    with pytest.raises(ConfigError, match="^--device emulator: a resident brain runs on sim or verilator$"):
+    with pytest.raises(ConfigError, match="^--device emulator: a resident brain runs on sim, verilator or serial:PORT$"):
         resident.BrainState(brain, "emulator")

@@ -50,6 +50,27 @@ def test_boards_and_refusals(capsys, tmp_path):
     rc, out, err = run(capsys, "build", "--board", "icebreaker", "--size", "6x2x2", "--lanes", "4",
                        "--out", str(tmp_path / "b"))
     assert rc == 2 and "lanes (4) must divide the box's X size (6)" in err
+    for modules, words in (("0", "--modules must be an integer in 1..256, not 0"),
+                           ("x", "--modules must be an integer, not 'x'")):
+        rc, out, err = run(capsys, "build", "--board", "icebreaker", "--size", "4x2x2", "--modules",
+                           modules, "--out", str(tmp_path / "b"))
+        assert rc == 2 and err == f"cbm build: error: {words}\n"
+    assert not (tmp_path / "b").exists()
+
+
+def test_a_board_top_holds_the_array_asked_for():
+    """``--modules`` / ``--resident`` reach the serial top: a machine, an array, a resident one."""
+    from hdl.board_top import BoardTop
+    from hdl.machine import Machine
+    from hdl.modules import ModuleArray
+    from machine import Design, MachineConfig
+    design = Design(MachineConfig("2x2x1"), 1)
+    plain = BoardTop(design, 24e6, 115200).serial
+    assert isinstance(plain.machine, Machine) and (plain.modules, plain.resident) == (1, False)
+    for K, res in ((3, False), (2, True), (1, True)):
+        top = BoardTop(design, 24e6, 115200, None, K, res).serial
+        assert isinstance(top.machine, ModuleArray)
+        assert (top.modules, top.resident, top.machine.resident) == (K, res, res)
 
 
 def build(capsys, out_dir, board, size, image_bytes):
@@ -79,6 +100,22 @@ def test_cbm_build_ice40_hx8k_bitstream_with_a_pll_fed_from_a_plain_pin(capsys, 
     assert doc["board"] == "ice40-hx8k-b-evn" and doc["freq_mhz"] == 48.0 and doc["timing_met"]
     assert doc["utilisation"]["ICESTORM_PLL"][0] == 1
     assert "SB_PLL40_CORE" in (out_dir / "cbm_board.il").read_text()
+
+
+@pytest.mark.slow          # about 80 s: the abc9 attempt, then the classic mapping
+def test_cbm_build_ulx3s_resident_array_falls_back_from_abc9(capsys, tmp_path):
+    """An ECP5 module array's default flow fails inside Yosys's abc9 mapping
+    (docs/hardware.md); the build runs again with the classic ABC mapping, keeps the failed
+    run's log and says so in build.json."""
+    out_dir = tmp_path / "res"
+    rc, out, err = run(capsys, "build", "--board", "ulx3s-85f", "--size", "4x4x2", "--modules", "2",
+                       "--resident", "--out", str(out_dir))
+    assert rc == 0, err
+    doc = json.loads((out_dir / "build.json").read_text())
+    assert (doc["modules"], doc["resident"], doc["timing_met"]) == (2, True, True)
+    assert doc["flow"].endswith("(Yosys abc9 bug)") and (out_dir / "cbm_board-abc9-failed.rpt").is_file()
+    assert (out_dir / "cbm_board.bit").stat().st_size > 100_000
+    assert "a resident array of 2 machines, 4x4x2 cho-song" in out
 
 
 # ---------------------------------------------------------------------------- atomic results
