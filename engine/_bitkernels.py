@@ -31,6 +31,19 @@ Modules go a chunk at a time (``C`` modules, ``C * L`` words, at least ``CHUNK_W
 over one small module: the shifts cross module boundaries harmlessly (the masks are 0
 where a neighbour lies outside the box), the wrap masks are repeated for a chunk.
 
+Quiet chunks are skipped.  A chunk's next state depends on its own modules' words and
+neurons only (every mask and weight of a neighbour outside the box is 0), so a chunk whose
+sig words are all 0 and whose neurons all hold acc 0 with drive 0 stays so (where the
+preset's rule keeps a resting neuron at rest, acc 0 not above the threshold: ``REST``):
+its new words are 0, its neurons unchanged, its channel sums 0.  ``zero[b, ch]`` records
+that row ``b``'s words of chunk ``ch`` are known to be 0 (0: not known; found by reading
+them when it matters, and kept up to date for the rows the kernel writes), so a skipped
+chunk costs no more than its flags once both rows are known; ``rest[ch]`` that its neurons
+rest (found for every chunk when a burst starts, the drives being the burst's, and kept as
+the steps go).  Random CoDi modules are mostly quiet (``bench/speed/brain_speed.py``
+reports the share of active cells), so a brain of many of them runs several times faster
+than one whose every chunk is active, which is the kernel's dense rate.
+
 The factory closes over the neuron numbers, over which directions wrap (two shifts) and
 over the chunk's words (the six scratch rows in one array at constant offsets) so that the
 word loops have no branch and vectorise and the neuron loop keeps its arrays in registers.
@@ -49,7 +62,7 @@ from machine.phenotype import NEURON
 
 NEURON_TYPE = int(NEURON)
 
-__all__ = ["bit_kernel", "bit_masks", "weight_sums", "weight_class", "acc_table"]
+__all__ = ["bit_kernel", "bit_masks", "weight_sums", "weight_class", "acc_table", "rests"]
 
 _ONE = np.uint64(1)
 _M1 = np.uint64(0x5555555555555555)
@@ -62,6 +75,11 @@ _S6, _LOW6, _LOW32 = np.uint64(6), np.uint64(63), np.uint64(0xFFFFFFFF)
 #: (acc up to 127, s up to 6, drive up to 127)
 ACC_OFFSET = 134
 ACC_SPAN = ACC_OFFSET + 127 + 6 + 127 + 1
+
+
+def rests(threshold, reset_below, acc_min, acc_max):
+    """Whether a neuron at rest (acc 0, drive 0, no input) stays at rest and does not fire."""
+    return int(acc_table(threshold, reset_below, acc_min, acc_max)[ACC_OFFSET]) == 0
 
 _kernels = {}
 
@@ -190,13 +208,14 @@ def _wrapped_values(V, a, b, g, r, rc, s, e, L):
 
 def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
     WR0, WR1, WR2, WR3, WR4, WR5 = wrapped
+    REST = rests(THR_, RESET_, AMIN_, AMAX_)
     CW = np.int64(CW_)
     V1_, V2_, V3_, V4_, V5_ = (np.uint64(d * CW_) for d in range(1, 6))
 
     @njit(cache=True, nogil=True, parallel=PARALLEL)
     def bit_burst(bufs, cur, pad, L, C, q, r, rc, geo, W, nmod, nstat, nacc, ndrv, nptr,
                   cin_ptr, cin_ch, cin_mult, chan_j, chan_mask, chan_k, chan_mult, sums,
-                  acc_step, vbuf, nfire, nsum, out, steps):
+                  acc_step, vbuf, nfire, nsum, out, zero, rest, steps):
         """Run ``steps`` steps from ``bufs[cur]``; returns the row holding the new state.
 
         Modules go ``C`` at a time (a chunk: ``C * L <= CW`` words in one run of each
@@ -210,7 +229,9 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
         new acc plus the fire bit; ``cin_*``: per neuron (``cin_ptr``) the channels that
         count its input; ``chan_*``: the channel words of a module; scratch: ``vbuf
         (ranges, 6 * CW)`` (one per range of chunks), ``nfire`` and ``nsum`` (one entry a
-        neuron); ``out (B, channels)`` receives the channel sums (added).
+        neuron); ``out (B, channels)`` receives the channel sums (added); ``zero (2,
+        chunks)`` and ``rest (chunks,)``: the quiet chunks (module docstring), ``zero``
+        kept up to date, ``rest`` scratch.
         """
         B = nptr.shape[0] - 1
         q0, q1, q2, q3, q4, q5 = q[0], q[1], q[2], q[3], q[4], q[5]
@@ -225,9 +246,17 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
         # (PARALLEL named in the body: numba's cache tells the two versions apart by the
         # closure's values)
         nrange = min(vbuf.shape[0], nchunk) if PARALLEL else min(1, nchunk)
+        for ri in prange(nrange):                  # which chunks' neurons rest
+            for ch in range(ri * nchunk // nrange, (ri + 1) * nchunk // nrange):
+                quiet = np.int64(REST)
+                for k in range(nptr[ch * C], nptr[min(B, ch * C + C)]):
+                    quiet &= np.int64((np.int64(nacc[k]) | np.int64(ndrv[k])) == 0)
+                rest[ch] = quiet
         for _ in range(steps):
             prev = bufs[cur]
             new = bufs[1 - cur]
+            zp = zero[cur]
+            zn = zero[1 - cur]
             for ri in prange(nrange):              # chunk ranges (threads if parallel)
                 V = vbuf[ri]
                 V0, V1, V2 = V[0:CW], V[CW:2 * CW], V[2 * CW:3 * CW]
@@ -238,6 +267,17 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
                     n = (b1 - b0) * L
                     wb = b0 * L
                     o = pad + wb
+                    if rest[ch] != 0 and zp[ch] == 0:      # not known: read the words
+                        seen = np.uint64(0)
+                        for j in range(n):
+                            seen |= prev[o + j]
+                        zp[ch] = np.uint8(seen == 0)
+                    if rest[ch] != 0 and zp[ch] != 0:      # quiet: it stays so
+                        if zn[ch] == 0:
+                            for j in range(n):
+                                new[o + j] = 0
+                            zn[ch] = 1
+                        continue
                     # the neighbour values of each direction (a loop each, few arrays a loop,
                     # non-negative indices: the loops vectorise), then the OR of the masked ones
                     if WR0:
@@ -296,9 +336,16 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
                         nfire[k] = v & 1
                         if INPUT:
                             nsum[k] = sw
+                    quiet = np.int64(REST)
                     for k in range(k0, k1):
                         st = nstat[k]
                         nw[(st & _LOW32) >> _S6] |= np.uint64(nfire[k]) << (st & _LOW6)
+                        quiet &= np.int64((np.int64(nacc[k]) | np.int64(ndrv[k])) == 0)
+                    rest[ch] = quiet
+                    seen = np.uint64(0)
+                    for j in range(n):
+                        seen |= nw[j]
+                    zn[ch] = np.uint8(seen == 0)
                     if INPUT:
                         for k in range(k0, k1):
                             for e in range(cin_ptr[k], cin_ptr[k + 1]):

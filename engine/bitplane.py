@@ -171,6 +171,11 @@ class BitSignalState:
         self._nstat = (((self._nmod.astype(np.int64) % lay.C) * (64 * lay.L) + self._ncell)
                        | (self._nsidx.astype(np.int64) << 32)).astype(np.uint64)
         self._nfire = np.zeros(self._ncell.size, np.uint8)
+        # the quiet chunks (engine._bitkernels): whose words each row is known to hold 0 in
+        # (none yet: every change of the rows outside the kernel comes through here)
+        chunks = -(-B // lay.C)
+        self._zero = np.zeros((2, chunks), np.uint8)
+        self._rest = np.zeros(chunks, np.uint8)
         self._nsum = np.zeros(self._ncell.size if lay.cell_counts is not None else 0, np.int8)
         inp = lay.inp_of_cell[self._ncell] if self._ncell.size else np.zeros(0, np.int64)
         self._drv_neuron = np.flatnonzero(inp >= 0)
@@ -210,7 +215,8 @@ class BitSignalState:
             self._bufs, self._cur, lay.pad, lay.L, lay.C, lay.q, lay.r, lay.rc, lay.geo, self._W,
             self._nmod, self._nstat, self._nacc, self._ndrv, self._nptr, self._cin_ptr,
             self._cin_ch, self._cin_mult, lay.chan_j, lay.chan_mask, lay.chan_k, lay.chan_mult,
-            lay.sums, lay.acc_step, vbuf, self._nfire, self._nsum, out, steps)
+            lay.sums, lay.acc_step, vbuf, self._nfire, self._nsum, out, self._zero, self._rest,
+            steps)
         self.steps += steps
 
     def _sig(self):

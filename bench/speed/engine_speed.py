@@ -16,7 +16,8 @@ numba has more than one thread (``NUMBA_NUM_THREADS``), the bit state with its c
 modules on the threads (``threads``: ``BitSignalState(parallel=True)``, as ``engine.brain``
 runs it; one module is one chunk, so only the batches can gain).
 
-Inputs are the x = 0 face (all driven with 1), the channel is the top face; every timed
+Inputs are the x = 0 face (all driven with 1, so no module's neurons rest and the bit
+kernel skips no chunk as quiet: these are its dense rates), the channel is the top face; every timed
 burst has as many cell updates as the batch's (more steps for the single modules).  A signaling
 cell update is one cell of the box (blank or not) for one step; a growth cell update is one
 cell for one tick of its own module (``sum over modules of N * ticks``: a module that stops

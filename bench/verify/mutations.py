@@ -3,7 +3,7 @@ whether the default hdl tests catch each.
 
     python bench/verify/mutations.py                  # every mutant against tests/hdl (default run)
     python bench/verify/mutations.py --list           # the mutants
-    python bench/verify/mutations.py --only 3,7       # some of them
+    python bench/verify/mutations.py --only 3,7       # some of them (ranges too: 29-50)
 
 The working tree's tracked and untracked (not ignored) files are copied into a temporary
 folder once; each mutant edits one file there (a fixed text replaced, which must be found
@@ -262,10 +262,24 @@ def run(selected, tests, timeout):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _numbers(text, most):
+    """The set of ``1..most`` that ``3,7`` / ``29-50`` / ``1,4-6`` names, or None."""
+    keep = set()
+    for part in text.split(","):
+        lo, sep, hi = part.strip().partition("-")
+        if not (lo.isdigit() and (not sep or hi.isdigit())):
+            return None
+        a, b = int(lo), int(hi) if sep else int(lo)
+        if not 1 <= a <= b <= most:
+            return None
+        keep.update(range(a, b + 1))
+    return keep
+
+
 def main(argv=None):
     ap = benchlib.parser(__doc__)
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
-    ap.add_argument("--only", default=None, help="comma-separated mutant numbers")
+    ap.add_argument("--only", default=None, help="mutant numbers: 3,7 or 29-50 or 1,4-6")
     ap.add_argument("--tests", default=" ".join(DEFAULT_TESTS),
                     help="pytest arguments every mutant runs (default %(default)s; a mutant's own "
                          "tests are added)")
@@ -279,7 +293,11 @@ def main(argv=None):
             print(f"{n:>2} {name:<24} {path:<18} {what}")
         return 0
     if args.only:
-        keep = {int(v) for v in args.only.split(",")}
+        keep = _numbers(args.only, len(MUTANTS))
+        if keep is None:
+            print(f"mutations: --only must be mutant numbers 1..{len(MUTANTS)} such as 3,7 or "
+                  f"29-50, not {args.only!r}", file=sys.stderr)
+            return 2
         numbered = [(n, m) for n, m in numbered if n in keep]
     print(f"{len(numbered)} mutants, each against: pytest -x -q {args.tests}")
     t0 = time.perf_counter()

@@ -128,6 +128,82 @@ def test_chunks_of_modules_cross_over(activity):
     assert_same_phenotype(par.phenotype(), g.phenotype(), "after select")
 
 
+@pytest.mark.parametrize("activity", ["fired", "input"])
+def test_quiet_chunks_are_skipped_and_wake_as_the_golden_model(activity):
+    """Three full chunks and a part one (8x8x8: 32 modules a chunk), grown, so every sig
+    and acc 0: undriven bursts leave every chunk quiet (both rows known 0, nothing read
+    again); then drives on the second chunk alone wake it while the others stay skipped,
+    then off, then on the others, single steps between: every burst, step and state the
+    golden model's, serial and threaded."""
+    from engine.bitplane import CHUNK_WORDS
+    cfg = io_config("codi-1bit", (8, 8, 8)).replace(neuron_activity=activity, drive_max=127)
+    per = CHUNK_WORDS // 8
+    B = 3 * per + 5
+    segs = random_chromosomes(cfg, B, np.random.default_rng(11), seed_probability=1.0)
+    ph = emulator.grow(cfg, segs).phenotype
+    g = emulator.SignalState(cfg, ph, segs)
+    states = [BitSignalState(cfg, ph, segs), BitSignalState(cfg, ph, segs, parallel=True)]
+    none = np.zeros((B, cfg.n_inputs), np.int64)
+    second = none.copy()
+    second[per:2 * per] = 127
+    others = 127 - second
+    woke = False
+    for k, (d, steps) in enumerate([(none, 6), (none, 3), (second, 9), (second, 1), (none, 12),
+                                    (others, 5), (none, 4), (second, 0), (none, 7)]):
+        want = g.burst(d, steps)
+        for e in states:
+            assert np.array_equal(e.burst(d, steps), want), k
+            assert_same_phenotype(e.phenotype(), g.phenotype(), k)
+            if k < 2:                           # nothing driven yet: every chunk quiet
+                assert (e._zero == 1).all() and (e._rest == 1).all(), k
+            if k == 3:                          # the first and third chunks stayed quiet
+                assert (e._zero[:, [0, 2]] == 1).all()
+                woke |= bool(e._rest[1] == 0 or (e._zero[:, 1] == 0).any())
+        if k % 3 == 2:
+            g.set_drives(d)
+            want = np.array(g.step())
+            for e in states:
+                e.set_drives(d)
+                assert np.array_equal(e.step(), want), k
+    assert woke and (want != 0).any()
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_chunks_that_fall_quiet_are_zeroed_and_skipped_as_the_golden_model(parallel):
+    """Chunks of neuron-free modules with random sig (written, as WRITE_PHENOTYPE would):
+    their signals run out along the trees within about 16 steps, module by module, so each
+    chunk falls quiet at some step while the row being written still holds its state of two
+    steps before; a chunk of grown modules between them, driven now and then.  Every step
+    and burst the golden model's, and at the end the quiet chunks are known 0 in both rows."""
+    from engine.bitplane import CHUNK_WORDS
+    from machine.phenotype import NEURON
+    cfg = io_config("codi-1bit", (8, 8, 8)).replace(drive_max=127)
+    per = CHUNK_WORDS // 8
+    B = 2 * per + 5
+    segs = random_chromosomes(cfg, B, np.random.default_rng(12), seed_probability=1.0)
+    ph = emulator.grow(cfg, segs).phenotype
+    rng = np.random.default_rng(13)
+    free = np.ones(B, bool)
+    free[per:2 * per] = False                   # the middle chunk keeps its neurons
+    typ = np.where(free[:, None] & (ph.type == NEURON), 0, ph.type).astype(np.uint8)
+    sig = (free[:, None] & (rng.random(typ.shape) < 0.3)).astype(np.int8)
+    start = Phenotype(typ, ph.gate, np.zeros_like(ph.acc), sig)
+    g = emulator.SignalState(cfg, start, segs)
+    e = BitSignalState(cfg, start, segs, parallel=parallel)
+    for k in range(30):
+        d = np.where((~free[:, None]) & (rng.random((B, cfg.n_inputs)) < 0.3), 127, 0)
+        if k % 2:
+            want = g.burst(d, int(k % 4))
+            assert np.array_equal(e.burst(d, int(k % 4)), want), k
+        else:
+            g.set_drives(d)
+            e.set_drives(d)
+            assert np.array_equal(e.step(), np.array(g.step())), k
+        assert_same_phenotype(e.phenotype(), g.phenotype(), k)
+    assert not (g.phenotype().sig[free] != 0).any()          # the free chunks did fall quiet
+    assert (e._zero[:, [0, 2]] == 1).all()
+
+
 def test_weight_and_acc_tables_against_the_rule():
     """The kernel's look-up tables against the rule written out: every weight class and
     neighbour pattern, every acc, sum and drive."""
