@@ -32,7 +32,7 @@ from host.robot.trials import check_trials
 from .champion import (VALIDATION_TRIAL, VALIDATION_TRIALS, Champion, candidates, choose,
                        run_champion)
 from .cluster import DEFAULT_TIMEOUT, DaskEvaluator
-from .ga import GAParams, initial_population, next_generation
+from .ga import GAParams, initial_population, next_generation, screen_pool, screened
 from .progress import Progress
 from .rates import LapCount
 from .runfolder import (CONFIG_FILE_BYTES, MAX_GENERATIONS, RunFolder, RunFolderError,
@@ -501,9 +501,22 @@ def _generation(rf, config, population, generation, evaluator, device, bar, dige
     G, P = config.generations, config.ga.population
     t0 = time.monotonic()
     base = generation * P
-    res = evaluate_population(config, population, generation, evaluator, device,
-                              on_chunk=lambda n: bar.update(base + n, f"gen {generation}"))
+    K = config.ga.screen if generation == 0 else 1
+    if K > 1:                                # a screened generation 0: the best P of K * P
+        pool = screen_pool(cfg, config.ga, config.seed, population)
+        res = evaluate_population(config, pool, 0, evaluator, device, on_chunk=lambda n: bar.update(
+            n // K, f"gen 0: screening {pool.shape[0]}"))
+        samples = int(res["samples"].sum())      # every candidate's, the work done
+        keep = screened(res["fitness"], P)
+        population = pool[keep]
+        res = {key: v[keep] for key, v in res.items()}
+    else:
+        res = evaluate_population(config, population, generation, evaluator, device,
+                                  on_chunk=lambda n: bar.update(base + n, f"gen {generation}"))
+        samples = int(res["samples"].sum())
     row = _stats_row(generation, res, config.episode.trials.trials)
+    if K > 1:
+        row["screened"] = K * P
     b = row["best_index"]
     if is_check_generation(generation, G):
         bar.update(base + P, f"gen {generation}: choosing its champion")
@@ -530,7 +543,7 @@ def _generation(rf, config, population, generation, evaluator, device, bar, dige
     rf.note_written(rf.best_rel(generation))
     secs = time.monotonic() - t0
     rf.append_stats(row, {"generation": generation, "seconds": round(secs, 3),
-                          "robot_samples": int(res["samples"].sum())})
+                          "robot_samples": samples})
     population = next_generation(cfg, config.ga, population, res["fitness"], config.seed, generation)
     rf.save_checkpoint(generation + 1, population, digest)
     bar.line(_progress_line(row, secs))

@@ -11,7 +11,9 @@ first drawn): the better an individual, the more copies it gets, where the
 better half gives each parent the same number of copies (docs/results.md: that difference
 decides whether most runs find a lap).  With elitism the best
 ``elites`` individuals pass unchanged (they are still re-evaluated, with fresh sensor noise,
-so the best fitness can drop as in the paper's Fig. 9).
+so the best fitness can drop as in the paper's Fig. 9).  ``screen`` above 1 (not the
+paper's) draws generation 0 as ``screen`` times the population and keeps the best
+``population`` by fitness (``screen_pool``; ``host.evolution.experiment`` evaluates them).
 
 Every random choice comes from a generator seeded by ``(run seed, generation)``, so a run
 resumed from a checkpoint continues exactly as the uninterrupted run.
@@ -28,7 +30,7 @@ from machine.errors import ConfigError
 from machine.params import Params, checker, choice, integer, param, probability
 
 __all__ = ["GAParams", "Selection", "next_generation", "initial_population", "generation_rng",
-           "rank"]
+           "rank", "screen_pool", "screened"]
 
 
 class Selection(StrEnum):
@@ -73,6 +75,10 @@ class GAParams(Params):
     seed_probability: float = param(None, "probability that a random segment (generation 0, "
                                     "mutation) seeds a neuron", probability(optional=True),
                                     default_text="the preset's: 0.2 for cho-song")
+    #: not the paper's: a screened generation 0 (docs/results.md)
+    screen: int = param(1, "generation 0 drawn as this many times the population, every one "
+                        "evaluated, the best population kept by fitness (1: no screening)",
+                        integer(1, 100))
 
     @property
     def n_parents(self):
@@ -80,7 +86,8 @@ class GAParams(Params):
 
     def _omitted(self):
         # run folders of the paper's GA stay as they were
-        return ("selection", "tournament_size") if self.selection is Selection.HALF else ()
+        out = ("selection", "tournament_size") if self.selection is Selection.HALF else ()
+        return out + (("screen",) if self.screen == 1 else ())
 
 
 def generation_rng(seed, generation, stream=0):
@@ -93,6 +100,22 @@ def initial_population(config: MachineConfig, params: GAParams, seed):
     from ``params.seed_probability`` (None: the preset's)."""
     return random_chromosomes(config, params.population, generation_rng(seed, 0, 1),
                               seed_probability=params.seed_probability)
+
+
+def screen_pool(config: MachineConfig, params: GAParams, seed, population):
+    """Generation 0's candidates under ``screen``: ``population`` (generation 0 as without
+    screening) then ``(screen - 1) * population`` more, drawn the same way from a stream of
+    their own."""
+    extra = random_chromosomes(config, (params.screen - 1) * params.population,
+                               generation_rng(seed, 0, 2),
+                               seed_probability=params.seed_probability)
+    return np.concatenate([population, extra])
+
+
+def screened(fitness, population):
+    """The ``population`` candidates kept: the best by fitness (ties to the lower index),
+    in the candidates' order."""
+    return np.sort(rank(fitness)[:population])
 
 
 def rank(fitness):

@@ -438,3 +438,36 @@ def test_the_run_files_fit_the_sizes_the_run_folder_allows(reference_run):
         assert size * MAX_GENERATIONS / len(rows) <= JSONL_BYTES[name], name
     assert (reference_run / "checkpoint.npz").stat().st_size <= checkpoint_bytes((6, 512))
     assert (reference_run / "config.json").stat().st_size <= CONFIG_FILE_BYTES
+
+
+def test_a_screened_generation_0_keeps_the_best_of_the_pool(tmp_path):
+    """``--screen 3``: generation 0 is the best 6 of 18 candidates (the unscreened
+    generation 0 and 12 more) by their fitness, evaluated here again independently with
+    the same trials; its stats row says so; generation 1 follows from the kept ones as
+    from any population; resume gives the same run; config.json records the screen, and
+    a run without it keeps the old config.json (no "screen")."""
+    from host.evolution.ga import initial_population, screen_pool
+    base = small_config(generations=2)
+    cfg = EvolutionConfig(base.episode, GAParams(population=6, screen=3), base.world, 2, base.seed)
+    out = tmp_path / "screened"
+    run_evolution(out, cfg, workers=1, progress=False)
+    rows = [json.loads(l) for l in (out / "stats.jsonl").read_text().splitlines()]
+    assert rows[0]["screened"] == 18 and "screened" not in rows[1]
+    mc = cfg.machine_config
+    pop0 = initial_population(mc, cfg.ga, cfg.seed)
+    pool = screen_pool(mc, cfg.ga, cfg.seed, pop0)
+    assert pool.shape == (18, mc.n_cells) and np.array_equal(pool[:6], pop0)
+    fit = evaluate_population(cfg, pool, 0, SerialEvaluator())["fitness"]
+    best6 = sorted(sorted(range(18), key=lambda i: (-fit[i], i))[:6])
+    assert rows[0]["best"] == fit.max() and rows[0]["mean"] == pytest.approx(fit[best6].mean())
+    b0 = Chromosome.load(out / "best" / "gen_0000.json")
+    assert np.array_equal(b0.segments, pool[best6][rows[0]["best_index"]])
+    assert json.loads((out / "config.json").read_text())["ga"]["screen"] == 3
+    again = tmp_path / "again"
+    run_evolution(again, cfg, workers=1, progress=False, stop_after=1)
+    run_evolution(again, resume=True, workers=1, progress=False)
+    for f in ("stats.jsonl", "best.json", "checkpoint.npz", "best/gen_0001.json"):
+        assert (out / f).read_bytes() == (again / f).read_bytes(), f
+    assert "screen" not in base.to_dict()["ga"]
+    with pytest.raises(ConfigError, match="^screen must be an integer in 1..100, not 0$"):
+        GAParams(population=6, screen=0)
