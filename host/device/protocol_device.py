@@ -14,7 +14,7 @@ from machine.protocol import MAGIC
 from .base import Device, DeviceError, DeviceStatus
 from .protocol import Protocol
 
-__all__ = ["ProtocolDevice"]
+__all__ = ["ProtocolDevice", "info_difference"]
 
 
 #: what each INFO word says (``machine.protocol.info_words``)
@@ -22,7 +22,7 @@ _INFO_FIELDS = ("magic", "X", "Y", "Z", "lanes", "preset and neuron activity", "
                 "growth ticks, drive and channel bits")
 
 
-def _info_difference(got, want):
+def info_difference(got, want):
     """How an INFO answer differs from the expected one, in words."""
     if not got or got[0] != MAGIC:
         return (f"no CBM machine of this protocol answered (magic {got[0]:#010x}, expected "
@@ -124,7 +124,7 @@ class ProtocolDevice(Device):
         for b, words in enumerate(res):
             if list(words) != list(want):
                 raise DeviceError(f"{self.where(b)}: INFO does not describe this configuration: "
-                                  f"{_info_difference(list(words), list(want))}")
+                                  f"{info_difference(list(words), list(want))}")
         return res
 
     def select(self, keep):

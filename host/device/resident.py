@@ -141,7 +141,7 @@ def _serial_chip(spec, design, modules):
     """The resident array of the board on ``spec``'s one port: its INFO must describe
     ``design`` and MODULE's acknowledge gives its size, at least ``modules``."""
     from machine.protocol import OP_MODULE, split_word
-    from .protocol_device import _info_difference
+    from .protocol_device import info_difference
     from .serial import SerialTransport
     if len(spec.ports) != 1:
         raise ConfigError(f"--device {spec.name}: a resident brain runs on one board, so name "
@@ -154,7 +154,7 @@ def _serial_chip(spec, design, modules):
         words = chip.run(p.info(), t.info())
         if list(words) != list(p.expected_info()):
             raise DeviceError(f"{name}: INFO does not describe this configuration: "
-                              f"{_info_difference(list(words), list(p.expected_info()))}")
+                              f"{info_difference(list(words), list(p.expected_info()))}")
         op, size = split_word(transport.transact(p.module(0))[0][-1])
         if op != OP_MODULE:
             raise DeviceError(f"{name}: MODULE refused (a board of one machine, not a resident "
