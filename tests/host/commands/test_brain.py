@@ -112,9 +112,10 @@ def test_run_resident_on_verilator_writes_the_same_bytes(work):
 
 
 def test_run_resident_on_a_board_over_the_serial_line_writes_the_same_bytes(work):
-    """``--resident --device serial:URL`` on the Verilated serial top of a resident array
-    (what ``cbm build --modules 3 --resident`` puts on a board): the engine's bytes, and
-    the line that says every BRAIN_RUN was timed through BRAIN_STATUS."""
+    """``--resident --device serial:URL`` on the Verilated serial top of a resident array of
+    4 (what ``cbm build --modules 4 --resident`` puts on a board; the library the device
+    tests build too): the engine's bytes, and the line that says every BRAIN_RUN was timed
+    through BRAIN_STATUS."""
     from host.device.spec import DeviceSpec
     from host.device.verilator_serial import VerilatedSerial
     brain = Brain.load(work / "brains" / "trio.json")
@@ -122,14 +123,15 @@ def test_run_resident_on_a_board_over_the_serial_line_writes_the_same_bytes(work
     argv = ["brain", "run", "brains/trio.json", "--steps", "7", "--inputs",
             "brains/trio.inputs.json", "--channels"]
     assert _call(work, argv + ["--device", "engine", "--out", "out-engine"])[0] == 0
-    with VerilatedSerial(design, divisor=8, modules=3, resident=True) as board:
+    with VerilatedSerial(design, divisor=8, modules=4, resident=True) as board:
         rc, out, err = _call(work, argv + ["--resident", "--device", f"serial:{board.url}",
                                            "--out", "out-serial"])
     assert rc == 0, err
     assert ((work / "out-serial" / "trains.json").read_bytes()
             == (work / "out-engine" / "trains.json").read_bytes())
-    assert ("gateware (resident, one array of 3 2x2x2 cho-song modules): 103 machine cycles per "
-            "brain step by the timing model; table 14 cycles, growth ") in out
+    # 3 + 4 + max(4 * 5 + 3 * 4, 5 + 78 + 3 * 4, 4 * 5 + 78) + 4 * 1: a step of four modules
+    assert ("gateware (resident, one array of 4 2x2x2 cho-song modules): 109 machine cycles per "
+            "brain step by the timing model; table 18 cycles, growth ") in out
     assert ("every BRAIN_RUN's cycles checked against the timing model by BRAIN_STATUS (done - "
             "accepted - the cycles it waited on the line)") in out
 

@@ -127,19 +127,54 @@ def test_a_brain_resident_on_a_board_over_the_serial_line(faulty):
         assert stats["cmd_naks"] == stats["rsp_bad"] == stats["cmd_timeouts"] == 0
 
 
-def test_a_board_without_a_resident_array_is_refused_in_one_line():
+class _Board:
+    """A stand-in for a board on a serial port (``SerialTransport``'s place): it answers
+    INFO for the configuration ``info`` and MODULE as an array of ``size`` modules (None:
+    one machine, which refuses MODULE)."""
+
+    info, size = None, None
+
+    def __init__(self, port, design, baud=None, **options):
+        self.design, self.frame_words, self.closed = design, 16, False
+
+    def transact(self, request):
+        from machine.protocol import OP_ERROR, OP_INFO, OP_MODULE, info_words
+        op = request.words[0] >> 24
+        if op == OP_INFO:
+            return info_words(self.info or self.design) + [OP_INFO << 24], 0, self.design.timing.info()
+        assert op == OP_MODULE
+        return [OP_ERROR << 24 | OP_MODULE if self.size is None else OP_MODULE << 24 | self.size], None, None
+
+    def close(self):
+        self.closed = True
+
+
+@pytest.mark.parametrize("info,size,error,words", [
+    (None, None, DeviceError, r"resident array on serial port /dev/board: MODULE refused \(a board "
+                              r"of one machine, not a resident array: cbm build --resident --modules K\)"),
+    (None, 2, ConfigError, r"--device serial:/dev/board: the board's array has 2 modules, the brain "
+                           r"3 \(the paged mode runs it\)"),
+    ("other", 4, DeviceError, r"resident array on serial port /dev/board: INFO does not describe this "
+                              r"configuration: .*"),
+])
+def test_a_board_that_cannot_hold_the_brain_is_refused_in_one_line(monkeypatch, info, size, error,
+                                                                     words):
+    import host.device.serial as serial
+    from machine import Design, MachineConfig
     brain = _brain(VERILATOR_SEEDS[0])
-    design = DeviceSpec.parse("verilator").design(resident.resident_config(brain))
-    with VerilatedSerial(design, divisor=8) as board:
-        with pytest.raises(DeviceError, match=r"^resident array on serial port socket://127\.0\.0\.1:"
-                                              r"\d+: MODULE refused \(a board of one machine, not a "
-                                              r"resident array: cbm build --resident --modules K\)$"):
-            resident.BrainState(brain, f"serial:{board.url}")
-    with VerilatedSerial(design, divisor=8, modules=2, resident=True) as board:
-        with pytest.raises(ConfigError, match=r"^--device serial:socket://127\.0\.0\.1:\d+: the "
-                                              r"board's array has 2 modules, the brain 3 \(the paged "
-                                              r"mode runs it\)$"):
-            resident.BrainState(brain, f"serial:{board.url}")
+    boards = []
+
+    class Board(_Board):
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            self.info = Design(MachineConfig("2x2x3"), 1) if info else None
+            self.size = size
+            boards.append(self)
+
+    monkeypatch.setattr(serial, "SerialTransport", Board)
+    with pytest.raises(error, match=f"^{words}$"):
+        resident.BrainState(brain, "serial:/dev/board")
+    assert len(boards) == 1 and boards[0].closed
 
 
 def test_the_resident_example_on_verilator():
