@@ -317,9 +317,11 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
                         nw[j] |= (V3[j] & W0[j]) | (V4[j] & W1[j]) | (V5[j] & W2[j])
                     # neurons of the chunk, one entry of each array a neuron: the six bits at
                     # its cell (one flat scratch array, constant offsets, unsigned indices),
-                    # the weighted sum and the acc's rule by table look-up (no branch), then
-                    # their fire bits ORed into the row
+                    # the weighted sum and the acc's rule by table look-up (no branch), its
+                    # fire bit ORed into the row (a neuron's own bit there is 0: no mask has
+                    # it), and whether the chunk's neurons now rest
                     k0, k1 = np.uint64(nptr[b0]), np.uint64(nptr[b1])
+                    quiet = np.int64(REST)
                     for k in range(k0, k1):
                         st = nstat[k]
                         jj = (st & _LOW32) >> _S6
@@ -332,15 +334,13 @@ def _make_bit_kernel(THR_, RESET_, AMIN_, AMAX_, wrapped, CW_, INPUT, PARALLEL):
                         sw = np.int64(sums[(st >> _S32) + x])
                         v = np.int64(acc_step[np.uint64(np.int64(nacc[k]) + np.int64(ndrv[k]) + sw
                                                         + ACC_OFFSET)])
-                        nacc[k] = v >> 1
-                        nfire[k] = v & 1
+                        a = v >> 1
+                        nacc[k] = a
+                        nw[jj] |= np.uint64(v & 1) << bb
+                        quiet &= np.int64((a | np.int64(ndrv[k])) == 0)
                         if INPUT:
+                            nfire[k] = v & 1
                             nsum[k] = sw
-                    quiet = np.int64(REST)
-                    for k in range(k0, k1):
-                        st = nstat[k]
-                        nw[(st & _LOW32) >> _S6] |= np.uint64(nfire[k]) << (st & _LOW6)
-                        quiet &= np.int64((np.int64(nacc[k]) | np.int64(ndrv[k])) == 0)
                     rest[ch] = quiet
                     seen = np.uint64(0)
                     for j in range(n):
