@@ -106,7 +106,6 @@ class BrainUnit(wiring.Component):
         status_cycles = Signal(proto.CYCLE_BITS)
         waits = Signal(32)
         wait_now = Signal()
-        latch = Signal()                   # the running command is timed (not BRAIN_STATUS)
         with m.If(wait_now):
             m.d.sync += waits.eq(waits + 1)
         status_words = Array([status_cycles[:32], status_cycles[32:],
@@ -158,9 +157,11 @@ class BrainUnit(wiring.Component):
         r_valid, r_last = self.r_valid.bit_select(k, 1), self.r_last.bit_select(k, 1)
         m.d.sync += self.done.eq(0)
 
-        def to_ack(word):
+        def to_ack(word, timed=True):
+            """The acknowledge next; ``timed``: of a BRAIN_TABLE or BRAIN_RUN, whose done
+            cycle BRAIN_STATUS reports."""
             m.d.sync += [ack.eq(word), self.done.eq(1)]
-            with m.If(latch):
+            if timed:
                 m.d.sync += done_cycles.eq(cycles + 1)
             m.next = "ACK"
 
@@ -189,8 +190,7 @@ class BrainUnit(wiring.Component):
                 m.d.comb += cmd.ready.eq(self.can_start)
                 with m.If(cmd.valid & self.can_start):
                     arg, op = cmd.payload[:24], cmd.payload[24:32]
-                    m.d.sync += [j.eq(0), e.eq(0), i.eq(0), k.eq(0), va.eq(0), w.eq(0),
-                                 latch.eq(op != proto.OP_BRAIN_STATUS)]
+                    m.d.sync += [j.eq(0), e.eq(0), i.eq(0), k.eq(0), va.eq(0), w.eq(0)]
                     with m.If(op != proto.OP_BRAIN_STATUS):
                         m.d.sync += [acc_cycles.eq(cycles), waits.eq(0)]
                     with m.If(op == proto.OP_BRAIN_STATUS):
@@ -213,7 +213,7 @@ class BrainUnit(wiring.Component):
                 with m.If(rsp.ready):
                     m.d.sync += w.eq(w + 1)
                     with m.If(w == proto.BRAIN_STATUS_WORDS - 1):
-                        to_ack(_cmd(proto.OP_BRAIN_STATUS).value)
+                        to_ack(_cmd(proto.OP_BRAIN_STATUS).value, timed=False)
 
             with m.State("STEPS"):
                 m.d.comb += [cmd.ready.eq(1), wait_now.eq(~cmd.valid)]

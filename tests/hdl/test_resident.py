@@ -124,6 +124,7 @@ def test_random_brains_run_resident_as_on_the_golden_model_cycle_for_cycle(seed)
         got["values"] = np.concatenate([a, b])
         got["states"] = await h.states(brain)
         assert (await h(p.brain_run(K, ext[:0]), 1)).shape == (0, K * cfg.n_channels)   # at once
+        await h.brain_status()              # timed too, right after a BRAIN_STATUS
 
     _simulate(ModuleArray(design, K, resident=True), body)
     np.testing.assert_array_equal(got["values"], want_flat)
