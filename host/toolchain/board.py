@@ -30,7 +30,7 @@ from machine.files import write_json
 
 from .parts import check_fit, find_part
 from .reports import parse_nextpnr_report
-from .synth import abc9_failed
+from .synth import CLASSIC_MAP_LUTS, abc9_failed, classic_flow
 from .tools import SynthError, find_tool, keep_files
 
 __all__ = ["BOARDS", "Board", "BoardReport", "build_board", "find_board"]
@@ -170,17 +170,12 @@ def build_board(board, design, out_dir, freq_mhz=None, baud=115200, seed=1, modu
            else Ice40Pll.for_freq(clk_hz, freq_mhz * 1e6, pad=b.pll_pad))
     top = BoardTop(design, pll.out_hz, baud, pll, modules, resident)
 
-    def plan(classic):
-        """The build script (a platform prepares one build: a fresh one, and top, again)."""
-        nonlocal platform, top
-        if classic:
-            platform, top = _platform(b), BoardTop(design, pll.out_hz, baud, pll, modules, resident)
-        kw = {}
-        if classic:               # synth.py's classic mapping in place of map_luts
-            kw = dict(synth_opts="-run begin:map_luts",
-                      script_after_synth=(f"check -latchonly -assert; techmap -map "
-                                          f"+/lattice/latches_map.v; abc -dress -lut 4:7; clean; "
-                                          f"synth_ecp5 -top {NAME} -run map_cells:"))
+    def plan(platform, top, classic):
+        """``top``'s build script on ``platform`` (which prepares one build); ``classic``:
+        synth.py's classic mapping in place of map_luts."""
+        kw = (dict(synth_opts="-run begin:map_luts",
+                   script_after_synth=f"{CLASSIC_MAP_LUTS}; synth_ecp5 -top {NAME} -run map_cells:")
+              if classic else {})
         return platform.build(top, name=NAME, do_build=False, nextpnr_opts=(
             f"--seed {int(seed)} --timing-allow-fail --report report.json"), **kw)
     # the tools run in a private folder inside out_dir; each finished file then replaces its
@@ -192,14 +187,17 @@ def build_board(board, design, out_dir, freq_mhz=None, baud=115200, seed=1, modu
     with tempfile.TemporaryDirectory(prefix=".cbm-build-", dir=out_dir) as work:
         try:
             try:
-                report = _build_in(work, plan(False), b, design, tools, pll, top, baud)
+                report = _build_in(work, plan(platform, top, False), b, design, tools, pll, top,
+                                   baud)
             except SynthError as e:
                 if b.target != "ecp5" or not abc9_failed(getattr(e, "log", "")):
                     raise
                 os.replace(os.path.join(work, f"{NAME}.rpt"),
                            os.path.join(work, f"{NAME}-abc9-failed.rpt"))
-                report = _build_in(work, plan(True), b, design, tools, pll, top, baud)
-                report.flow = "synth_ecp5, abc -dress -lut 4:7 for map_luts (Yosys abc9 bug)"
+                again = BoardTop(design, pll.out_hz, baud, pll, modules, resident)
+                report = _build_in(work, plan(_platform(b), again, True), b, design, tools, pll,
+                                   top, baud)
+                report.flow = classic_flow("synth_ecp5", NAME, "Yosys abc9 bug")
         finally:
             keep_files(work, out_dir, sorted(n for n in os.listdir(work)
                                              if os.path.isfile(os.path.join(work, n))))

@@ -40,7 +40,8 @@ from .parts import FitError, Part, check_fit, find_part
 from .reports import SynthReport, parse_nextpnr_log, parse_nextpnr_report, parse_yosys_stat
 from .tools import SynthError, find_tool, first_error, keep_files, run_tool
 
-__all__ = ["synthesize", "abc9_failed", "lane_candidates", "KEPT_FILES"]
+__all__ = ["synthesize", "abc9_failed", "lane_candidates", "KEPT_FILES", "CLASSIC_MAP_LUTS",
+           "classic_flow"]
 
 #: Yosys 0.70's default synth_ecp5 (abc9 LUT mapping) fails this assertion in abc9's
 #: reintegration step on some configurations (4x4x4 cho-song; 24x24x24 codi-1bit with 12
@@ -52,6 +53,15 @@ __all__ = ["synthesize", "abc9_failed", "lane_candidates", "KEPT_FILES"]
 #: PFU muxes) in place of the ``map_luts`` step; it is not timing-driven, so its Fmax is
 #: lower.  The report names the flow used.
 _ABC9_BUG = "Assert `GetSize(conn.first) == GetSize(conn.second)'"
+#: the classic LUT mapping, run after ``synth_ecp5 -run begin:map_luts`` and before
+#: ``synth_ecp5 -run map_cells:`` (here, and in a board build, ``host.toolchain.board``)
+CLASSIC_MAP_LUTS = ("check -latchonly -assert; techmap -map +/lattice/latches_map.v; "
+                    "abc -dress -lut 4:7; clean")
+
+
+def classic_flow(synth, top, why):
+    """The report's name of the classic flow, and why it was used."""
+    return f"{synth} -top {top}, abc -dress -lut 4:7 for map_luts ({why})"
 _PASS_RE = re.compile(r"^\s*([\d.]+?)\.?\s+Executing\s+(\S+)", re.M)
 
 
@@ -84,9 +94,7 @@ def _yosys_script(t, top, classic_abc=False):
     if not classic_abc:
         return f"read_verilog -sv design.v; {t.synth} -top {top} -json design.json; {tail}"
     return (f"read_verilog -sv design.v; {t.synth} -top {top} -run begin:map_luts; "
-            f"check -latchonly -assert; techmap -map +/lattice/latches_map.v; "
-            f"abc -dress -lut 4:7; clean; "
-            f"{t.synth} -top {top} -json design.json -run map_cells:; {tail}")
+            f"{CLASSIC_MAP_LUTS}; {t.synth} -top {top} -json design.json -run map_cells:; {tail}")
 
 
 #: what ``synthesize(..., out_dir=...)`` keeps
@@ -166,7 +174,7 @@ class _Run:
             return self._report(wd, stat, logged)
 
     def _set_classic(self, wd, why, logs):
-        self.flow = f"{self.t.synth} -top {self.top}, abc -dress -lut 4:7 for map_luts ({why})"
+        self.flow = classic_flow(self.t.synth, self.top, why)
         for name in logs:
             os.replace(os.path.join(wd, f"{name}.log"), os.path.join(wd, f"{name}-abc9-failed.log"))
 
