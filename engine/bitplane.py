@@ -194,6 +194,12 @@ class BitSignalState:
     def n_modules(self):
         return self._tg.shape[0]
 
+    def activity(self):
+        """``(cells with sig 1, neurons, neurons with acc not 0)`` over every module now."""
+        lay = self._lay
+        row = self._bufs[self._cur, lay.pad:lay.pad + self.n_modules * lay.L]
+        return int(np.bitwise_count(row).sum()), self._nacc.size, int(np.count_nonzero(self._nacc))
+
     def nbytes(self):
         """Bytes held by the state's arrays (masks, sig rows, type and gate, neurons)."""
         arrays = (self._W, self._bufs, self._tg, self._nmod, self._ncell, self._nstat,

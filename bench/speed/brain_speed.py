@@ -92,11 +92,8 @@ def activity(state):
     for g in state.groups:
         s = g.state
         if isinstance(s, BitSignalState):
-            lay = s._lay
-            row = s._bufs[s._cur, lay.pad:lay.pad + s.n_modules * lay.L]
-            sig_on += int(np.bitwise_count(row).sum())
-            neurons += s._nacc.size
-            acc_on += int(np.count_nonzero(s._nacc))
+            on, n, acc = s.activity()
+            sig_on, neurons, acc_on = sig_on + on, neurons + n, acc_on + acc
         else:
             ph = s.phenotype()
             sig_on += int(np.count_nonzero(ph.sig))

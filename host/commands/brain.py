@@ -281,22 +281,20 @@ def _run(args):
         kw = {} if paged is None else {"state": paged}
         if growth is not None:
             kw["state"] = (engine_brain_state if device == "engine" else emulator_brain_state)(brain, growth)
-        counted = args.resident and device.kind.value in COUNTED
-        before = None
-        if counted:             # module 0's counter: twice, to take out the reading's own cycles
+        # the gateware's own cycle counters over the run, where they count it alone
+        counted = paged is not None and device.kind.value in COUNTED
+        before = after = None
+        if counted and args.resident:   # module 0's counter: twice, to take out the reading's own cycles
             first = paged.counter()
             before = [paged.counter()]
             base = before[0] - first
-        elif not args.resident:
-            before = paged.counters() if paged is not None and device.kind.value in COUNTED else None
+        elif counted:
+            before = paged.counters()
         trace = run_brain(brain, inputs, n_steps, channels=args.channels,
                           progress=lambda done: bar.update(done) if done % 16 == 0 or done == n_steps else None,
                           **kw)
-        after = None
         if counted:
-            after = [paged.counter()]
-        elif before is not None:
-            after = paged.counters()
+            after = [paged.counter()] if args.resident else paged.counters()
     finally:
         bar.close()
         if paged is not None:
