@@ -502,18 +502,16 @@ def _generation(rf, config, population, generation, evaluator, device, bar, dige
     t0 = time.monotonic()
     base = generation * P
     K = config.ga.screen if generation == 0 else 1
-    if K > 1:                                # a screened generation 0: the best P of K * P
-        pool = screen_pool(cfg, config.ga, config.seed, population)
-        res = evaluate_population(config, pool, 0, evaluator, device, on_chunk=lambda n: bar.update(
-            n // K, f"gen 0: screening {pool.shape[0]}"))
-        samples = int(res["samples"].sum())      # every candidate's, the work done
+    # a screened generation 0 evaluates K * P candidates and keeps the best P
+    pool = screen_pool(cfg, config.ga, config.seed, population) if K > 1 else population
+    label = f"gen 0: screening {pool.shape[0]}" if K > 1 else f"gen {generation}"
+    res = evaluate_population(config, pool, generation, evaluator, device,
+                              on_chunk=lambda n: bar.update(base + n // K, label))
+    samples = int(res["samples"].sum())          # every candidate's: the work done
+    if K > 1:
         keep = screened(res["fitness"], P)
         population = pool[keep]
         res = {key: v[keep] for key, v in res.items()}
-    else:
-        res = evaluate_population(config, population, generation, evaluator, device,
-                                  on_chunk=lambda n: bar.update(base + n, f"gen {generation}"))
-        samples = int(res["samples"].sum())
     row = _stats_row(generation, res, config.episode.trials.trials)
     if K > 1:
         row["screened"] = K * P
